@@ -205,19 +205,35 @@ impl Element {
             ("K1", "[K1] = EA int N_u'^T N_u' dx (App. D)", i.k_axial.clone()),
             ("K2", "[K2] = EI int N_w''^T N_w'' dx (App. D)", i.k_bending.clone()),
             ("K", "[K] = [K1] + [K2] (D.28)", i.k.clone()),
-            ("K_G0", "[K_G0] = int N_w'^T N_w' dx (geometric stiffness of a constant axial force)", i.k_geometric[0].clone()),
+            (
+                "K_G0",
+                "[K_G0] = int N_w'^T N_w' dx (geometric stiffness of a constant axial force)",
+                i.k_geometric[0].clone(),
+            ),
             ("K_G1", "[K_G1] = int x N_w'^T N_w' dx", i.k_geometric[1].clone()),
             ("K_G2", "[K_G2] = int x^2 N_w'^T N_w' dx", i.k_geometric[2].clone()),
-            ("K_G", "geometric stiffness P0 [K_G0] + P1 [K_G1] + P2 [K_G2] of the axial force P(x) = P0 + P1 x + P2 x^2 (tension positive)", self.geometric.clone()),
+            (
+                "K_G",
+                "geometric stiffness P0 [K_G0] + P1 [K_G1] + P2 [K_G2] of the axial force P(x) = P0 + P1 x + P2 x^2 (tension positive)",
+                self.geometric.clone(),
+            ),
             ("M_D", "mass matrix, coefficient of s'' (7.24, F.1)", self.eom.mass.clone()),
             ("A_D", "[A_D] = m([A] - [A]^T) (7.25, F.3)", self.a_d.clone()),
             ("gyroscopic", "coefficient of s' (= -2 thetadot A_D, 7.28)", self.eom.gyroscopic.clone()),
             ("centrifugal", "coefficient of thetadot^2 in K_D", self.centrifugal.clone()),
             ("tangential", "coefficient of thetaddot in K_D", self.tangential.clone()),
             ("K_D", "coefficient of s (7.29, F.5)", self.eom.dynamic_stiffness.clone()),
-            ("Q", "load from the rigid-body motion, in x1dot, y1dot and their rates (7.26, F.7)", self.eom.load.clone()),
+            (
+                "Q",
+                "load from the rigid-body motion, in x1dot, y1dot and their rates (7.26, F.7)",
+                self.eom.load.clone(),
+            ),
             ("Q_accel", "Q in the node-1 acceleration components ax1, ay1", self.load_accel.clone()),
-            ("Q_gravity", "gravity load on the elastic coordinates (gX, gY global)", self.eom.gravity_load.clone()),
+            (
+                "Q_gravity",
+                "gravity load on the elastic coordinates (gX, gY global)",
+                self.eom.gravity_load.clone(),
+            ),
             ("T", "rotation to global axes (E.4)", self.rotation.clone()),
             ("M_T", "[T][M_D][T]^T (F.2)", self.global.mass.clone()),
             ("A_T", "[T][A_D][T]^T (F.4)", self.global.a_d.clone()),
@@ -230,8 +246,16 @@ impl Element {
             ("Q_T", "[T](Q) (F.8)", self.global.load.clone()),
             ("Q_accel_T", "[T](Q_accel)", self.global.load_accel.clone()),
             ("Q_gravity_T", "[T](Q_gravity)", self.global.gravity_load.clone()),
-            ("frame_damping_T", "frame-rate terms of the coefficient of S': 2 [T][M_D][T']^T", self.global.frame_damping.clone()),
-            ("frame_stiffness_T", "frame-rate terms of the coefficient of S: [T][M_D][T'']^T + [T] gyroscopic [T']^T", self.global.frame_stiffness.clone()),
+            (
+                "frame_damping_T",
+                "frame-rate terms of the coefficient of S': 2 [T][M_D][T']^T",
+                self.global.frame_damping.clone(),
+            ),
+            (
+                "frame_stiffness_T",
+                "frame-rate terms of the coefficient of S: [T][M_D][T'']^T + [T] gyroscopic [T']^T",
+                self.global.frame_stiffness.clone(),
+            ),
         ]
     }
 

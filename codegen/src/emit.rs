@@ -90,7 +90,14 @@ pub fn blocks(e: &Element) -> Vec<Block> {
     ];
     let mut out = Vec::new();
     for (name, object, title, params, local_value, _) in &local {
-        out.push(Block { name: name.to_string(), object, title, params: params.clone(), global: false, value: local_value.clone() });
+        out.push(Block {
+            name: name.to_string(),
+            object,
+            title,
+            params: params.clone(),
+            global: false,
+            value: local_value.clone(),
+        });
     }
     out.push(Block {
         name: "gravity_load".into(),
@@ -131,7 +138,12 @@ pub fn blocks(e: &Element) -> Vec<Block> {
     out.push(shape("shape_u_x", "N_u_x", "Axial strain interpolation N_u'(x), u'(x) = N_u'(x) s", dx(nu, 1)));
     out.push(shape("shape_w", "N_w", "Transverse interpolation N_w(x), w(x) = N_w(x) s", nw.clone()));
     out.push(shape("shape_w_x", "N_w_x", "Slope interpolation N_w'(x), w'(x) = N_w'(x) s", dx(nw, 1)));
-    out.push(shape("shape_w_xx", "N_w_xx", "Curvature interpolation N_w''(x), w''(x) = N_w''(x) s", dx(nw, 2)));
+    out.push(shape(
+        "shape_w_xx",
+        "N_w_xx",
+        "Curvature interpolation N_w''(x), w''(x) = N_w''(x) s",
+        dx(nw, 2),
+    ));
     let global_object = |o: &str| -> &'static str {
         match o {
             "M_D" => "M_T",
@@ -149,7 +161,14 @@ pub fn blocks(e: &Element) -> Vec<Block> {
     for (name, object, title, params, _, global_value) in local {
         let mut params = params;
         params.extend(FRAME);
-        out.push(Block { name: format!("{name}_global"), object: global_object(object), title, params, global: true, value: global_value });
+        out.push(Block {
+            name: format!("{name}_global"),
+            object: global_object(object),
+            title,
+            params,
+            global: true,
+            value: global_value,
+        });
     }
     out.push(Block {
         name: "gravity_load_global".into(),
@@ -224,7 +243,12 @@ fn lit(c: &BigRational) -> Literal {
 
 impl Body {
     fn new() -> Self {
-        Body { lets: Vec::new(), powers: BTreeMap::new(), monomials: BTreeMap::new(), ops: OpCount::default() }
+        Body {
+            lets: Vec::new(),
+            powers: BTreeMap::new(),
+            monomials: BTreeMap::new(),
+            ops: OpCount::default(),
+        }
     }
 
     fn fresh(&self, base: String) -> Ident {
@@ -240,7 +264,13 @@ impl Body {
         if let Some(id) = self.powers.get(&(v, e)) {
             return quote!(#id);
         }
-        let name = if e > 0 { format!("{}{}", param_ident(v), e) } else if e == -1 { format!("inv_{}", param_ident(v)) } else { format!("inv_{}{}", param_ident(v), -e) };
+        let name = if e > 0 {
+            format!("{}{}", param_ident(v), e)
+        } else if e == -1 {
+            format!("inv_{}", param_ident(v))
+        } else {
+            format!("inv_{}{}", param_ident(v), -e)
+        };
         let id = self.fresh(name);
         let expr = if e == -1 {
             self.ops.divisions += 1;
@@ -312,7 +342,13 @@ impl Body {
             let e_min = terms.iter().map(|(m, _)| m.exponent(v)).min().unwrap();
             let e_max = terms.iter().map(|(m, _)| m.exponent(v)).max().unwrap();
             // Factor v out only when every term has it with the same sign of exponent.
-            let e = if e_min > 0 { e_min } else if e_max < 0 { e_max } else { 0 };
+            let e = if e_min > 0 {
+                e_min
+            } else if e_max < 0 {
+                e_max
+            } else {
+                0
+            };
             common = common.mul(&Monomial::var(v, e));
         }
         let inv = common.inverse();
@@ -385,7 +421,11 @@ fn entry_values(mats: &[&Matrix]) -> (Vec<TokenStream>, Vec<Vec<Vec<Option<Token
         let v = &values[k];
         entries[o][i][j] = Some(if neg { quote!(-#v) } else { quote!(#v) });
     }
-    let ops = OpCount { nonzeros: places.len(), distinct: distinct.len(), ..body.ops };
+    let ops = OpCount {
+        nonzeros: places.len(),
+        distinct: distinct.len(),
+        ..body.ops
+    };
     (body.lets, entries, ops)
 }
 
@@ -434,13 +474,21 @@ pub fn block_fn(element: &Element, block: &Block) -> (TokenStream, OpCount) {
     let (lets, assigns) = (&lets, assigns.remove(0));
     let used: std::collections::BTreeSet<Var> = m.entries().iter().flat_map(|p| p.vars()).collect();
     let args = block.params.iter().map(|&v| {
-        let name = if used.contains(&v) { param_ident(v).to_string() } else { format!("_{}", param_ident(v)) };
+        let name = if used.contains(&v) {
+            param_ident(v).to_string()
+        } else {
+            format!("_{}", param_ident(v))
+        };
         let id = format_ident!("{}", name);
         quote!(#id: f64)
     });
     let name = format_ident!("{}", block.name);
     let dim = Literal::usize_unsuffixed(n);
-    let (ret, zero) = if m.is_vector() { (quote!([f64; #dim]), quote!([0.0; #dim])) } else { (quote!([[f64; #dim]; #dim]), quote!([[0.0; #dim]; #dim])) };
+    let (ret, zero) = if m.is_vector() {
+        (quote!([f64; #dim]), quote!([0.0; #dim]))
+    } else {
+        (quote!([[f64; #dim]; #dim]), quote!([[0.0; #dim]; #dim]))
+    };
     let frame = if block.global {
         "global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta)"
     } else {
@@ -478,7 +526,11 @@ pub fn block_fn(element: &Element, block: &Block) -> (TokenStream, OpCount) {
     let doc_lines = doc.lines().map(|l| quote!(#[doc = #l]));
     let many = block.params.len() > 7;
     let allow = if many { quote!(#[allow(clippy::too_many_arguments)]) } else { quote!() };
-    let out_decl = if assigns.is_empty() { quote!(let out = #zero;) } else { quote!(let mut out = #zero;) };
+    let out_decl = if assigns.is_empty() {
+        quote!(let out = #zero;)
+    } else {
+        quote!(let mut out = #zero;)
+    };
     let tokens = quote! {
         #(#doc_lines)*
         #[inline]

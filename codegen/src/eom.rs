@@ -54,7 +54,7 @@ pub fn rate(v: Var) -> Option<Poly> {
         Var::Y1Dot => Some(Poly::var(Var::Y1DDot)),
         Var::C => Some(Poly::var(Var::S).mul(&Poly::var(Var::ThetaDot)).neg()),
         Var::S => Some(Poly::var(Var::C).mul(&Poly::var(Var::ThetaDot))),
-        Var::X1 | Var::Y1 => None, // they enter V only, which is never differentiated in time
+        Var::X1 | Var::Y1 => None,                             // they enter V only, which is never differentiated in time
         Var::QDDot(_) | Var::ThetaDDDot => Some(Poly::zero()), // never needed; see the linearity check
         _ => None,
     }
@@ -105,10 +105,7 @@ pub fn equations_of_motion(sf: &ShapeFunctions) -> Result<EquationsOfMotion, Str
     for i in 0..n {
         let i16 = i as u16;
         let momentum = kinetic.diff(Var::QDot(i16));
-        let residual = momentum
-            .time_derivative(rate)
-            .sub(&kinetic.diff(Var::Q(i16)))
-            .add(&potential.diff(Var::Q(i16)));
+        let residual = momentum.time_derivative(rate).sub(&kinetic.diff(Var::Q(i16))).add(&potential.diff(Var::Q(i16)));
         if residual.contains(Var::ThetaDDDot) {
             return Err(format!("equation {} contains the third derivative of theta", i + 1));
         }
@@ -116,9 +113,7 @@ pub fn equations_of_motion(sf: &ShapeFunctions) -> Result<EquationsOfMotion, Str
             let states: Vec<_> = m.factors().iter().filter(|(var, _)| var.is_state()).collect();
             let term = Poly::term(coef.clone(), m.clone());
             match states.as_slice() {
-                [] if m.exponent(Var::GravityX) != 0 || m.exponent(Var::GravityY) != 0 => {
-                    gravity_load[i].add_assign(&term.neg())
-                }
+                [] if m.exponent(Var::GravityX) != 0 || m.exponent(Var::GravityY) != 0 => gravity_load[i].add_assign(&term.neg()),
                 [] => load[i].add_assign(&term.neg()),
                 [(var, 1)] => {
                     let rest = term.coeff(*var, 1);

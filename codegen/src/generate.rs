@@ -33,7 +33,10 @@ pub fn kernel_crate() -> Result<(Vec<GeneratedFile>, Vec<(String, String, OpCoun
         let element = derive(spec)?;
         let (items, c) = module_items(&element);
         costs.extend(c.into_iter().map(|(b, ops)| (spec.name(), b, ops)));
-        files.push(GeneratedFile { path: PathBuf::from(format!("src/{}.rs", spec.name())), contents: format_file(&header(), items) });
+        files.push(GeneratedFile {
+            path: PathBuf::from(format!("src/{}.rs", spec.name())),
+            contents: format_file(&header(), items),
+        });
     }
     let mods = CHECKED_IN.iter().map(|s| {
         let name = format_ident!("{}", s.name());
@@ -66,7 +69,13 @@ pub fn kernel_crate() -> Result<(Vec<GeneratedFile>, Vec<(String, String, OpCoun
         #![no_std]
         #(#mods)*
     };
-    files.insert(0, GeneratedFile { path: PathBuf::from("src/lib.rs"), contents: format_file(&header(), lib) });
+    files.insert(
+        0,
+        GeneratedFile {
+            path: PathBuf::from("src/lib.rs"),
+            contents: format_file(&header(), lib),
+        },
+    );
     Ok((files, costs))
 }
 
@@ -106,7 +115,12 @@ pub fn write_kernel_crate(crate_dir: &Path) -> Result<Vec<PathBuf>, String> {
 fn line_diff(old: &str, new: &str) -> String {
     let (a, b): (Vec<&str>, Vec<&str>) = (old.lines().collect(), new.lines().collect());
     let first = a.iter().zip(&b).position(|(x, y)| x != y).unwrap_or(a.len().min(b.len()));
-    let mut out = format!("first difference at line {} (on disk {} lines, generator {} lines)\n", first + 1, a.len(), b.len());
+    let mut out = format!(
+        "first difference at line {} (on disk {} lines, generator {} lines)\n",
+        first + 1,
+        a.len(),
+        b.len()
+    );
     for l in a.iter().skip(first).take(5) {
         out.push_str(&format!("- {l}\n"));
     }

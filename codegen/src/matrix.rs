@@ -15,7 +15,11 @@ pub struct Matrix {
 
 impl Matrix {
     pub fn zeros(rows: usize, cols: usize) -> Self {
-        Matrix { rows, cols, data: vec![Poly::zero(); rows * cols] }
+        Matrix {
+            rows,
+            cols,
+            data: vec![Poly::zero(); rows * cols],
+        }
     }
 
     pub fn identity(n: usize) -> Self {
@@ -34,12 +38,20 @@ impl Matrix {
 
     /// A column vector.
     pub fn column(entries: Vec<Poly>) -> Self {
-        Matrix { rows: entries.len(), cols: 1, data: entries }
+        Matrix {
+            rows: entries.len(),
+            cols: 1,
+            data: entries,
+        }
     }
 
     /// A row vector.
     pub fn row(entries: Vec<Poly>) -> Self {
-        Matrix { rows: 1, cols: entries.len(), data: entries }
+        Matrix {
+            rows: 1,
+            cols: entries.len(),
+            data: entries,
+        }
     }
 
     pub fn rows(&self) -> usize {
@@ -68,7 +80,11 @@ impl Matrix {
     }
 
     pub fn map(&self, f: impl Fn(&Poly) -> Poly) -> Matrix {
-        Matrix { rows: self.rows, cols: self.cols, data: self.data.iter().map(f).collect() }
+        Matrix {
+            rows: self.rows,
+            cols: self.cols,
+            data: self.data.iter().map(f).collect(),
+        }
     }
 
     pub fn transpose(&self) -> Matrix {

@@ -36,7 +36,11 @@ pub fn parse(text: &str) -> Result<Poly, ParseError> {
 
 /// Parses, resolving each name with `resolve` (e.g. a legend of constants before symbols).
 pub fn parse_with(text: &str, resolve: &dyn Fn(&str) -> Option<Poly>) -> Result<Poly, ParseError> {
-    let mut p = Parser { s: text.as_bytes(), pos: 0, resolve };
+    let mut p = Parser {
+        s: text.as_bytes(),
+        pos: 0,
+        resolve,
+    };
     let e = p.expr()?;
     p.skip_ws();
     if p.pos < p.s.len() {
@@ -87,7 +91,10 @@ impl Parser<'_> {
                 acc.mul(&f)
             } else {
                 if f.is_zero() {
-                    return Err(ParseError { offset: at, message: "division by zero".into() });
+                    return Err(ParseError {
+                        offset: at,
+                        message: "division by zero".into(),
+                    });
                 }
                 acc.div(&f).ok_or_else(|| ParseError {
                     offset: at,
@@ -167,7 +174,10 @@ impl Parser<'_> {
                     self.pos += 1;
                 }
                 let name = std::str::from_utf8(&self.s[start..self.pos]).unwrap();
-                (self.resolve)(name).ok_or(ParseError { offset: start, message: format!("unknown symbol '{name}'") })
+                (self.resolve)(name).ok_or(ParseError {
+                    offset: start,
+                    message: format!("unknown symbol '{name}'"),
+                })
             }
             Some(b) => Err(self.error(format!("unexpected '{}'", b as char))),
             None => Err(self.error("unexpected end of expression".into())),
@@ -195,7 +205,10 @@ impl Parser<'_> {
             self.pos += 1;
         }
         if digits == 0 {
-            return Err(ParseError { offset: start, message: "malformed number".into() });
+            return Err(ParseError {
+                offset: start,
+                message: "malformed number".into(),
+            });
         }
         Ok(Poly::constant(BigRational::new(int, den)))
     }

@@ -210,10 +210,7 @@ impl Monomial {
     }
 
     pub fn exponent(&self, v: Var) -> i32 {
-        self.0
-            .binary_search_by(|(w, _)| w.cmp(&v))
-            .map(|i| self.0[i].1)
-            .unwrap_or(0)
+        self.0.binary_search_by(|(w, _)| w.cmp(&v)).map(|i| self.0[i].1).unwrap_or(0)
     }
 
     /// The same monomial with the exponent of `v` set to `exp`.
@@ -489,12 +486,7 @@ impl Poly {
     /// The terms for which `keep` holds.
     pub fn filter(&self, keep: impl Fn(&Monomial) -> bool) -> Poly {
         Poly {
-            terms: self
-                .terms
-                .iter()
-                .filter(|(m, _)| keep(m))
-                .map(|(m, c)| (m.clone(), c.clone()))
-                .collect(),
+            terms: self.terms.iter().filter(|(m, _)| keep(m)).map(|(m, c)| (m.clone(), c.clone())).collect(),
         }
     }
 
@@ -505,11 +497,7 @@ impl Poly {
 
     /// All variables that occur, sorted.
     pub fn vars(&self) -> Vec<Var> {
-        let mut vs: Vec<Var> = self
-            .terms
-            .keys()
-            .flat_map(|m| m.factors().iter().map(|(v, _)| *v))
-            .collect();
+        let mut vs: Vec<Var> = self.terms.keys().flat_map(|m| m.factors().iter().map(|(v, _)| *v)).collect();
         vs.sort();
         vs.dedup();
         vs
@@ -611,18 +599,8 @@ fn render_factor(v: Var, e: i32, style: &Style) -> String {
 
 /// One term without its sign: numerator factors over denominator factors.
 fn render_term(c: &BigRational, m: &Monomial, style: &Style) -> String {
-    let num_vars: Vec<String> = m
-        .factors()
-        .iter()
-        .filter(|(_, e)| *e > 0)
-        .map(|&(v, e)| render_factor(v, e, style))
-        .collect();
-    let den_vars: Vec<String> = m
-        .factors()
-        .iter()
-        .filter(|(_, e)| *e < 0)
-        .map(|&(v, e)| render_factor(v, -e, style))
-        .collect();
+    let num_vars: Vec<String> = m.factors().iter().filter(|(_, e)| *e > 0).map(|&(v, e)| render_factor(v, e, style)).collect();
+    let den_vars: Vec<String> = m.factors().iter().filter(|(_, e)| *e < 0).map(|&(v, e)| render_factor(v, -e, style)).collect();
     let mut num: Vec<String> = Vec::new();
     if !c.numer().is_one() || num_vars.is_empty() {
         num.push(c.numer().to_string());

@@ -89,9 +89,20 @@ fn markdown(element: &Element) -> String {
 
 fn latex(element: &Element) -> String {
     let mut out = String::new();
-    let _ = writeln!(out, "% Derived element {} ({} DOFs); regenerate with: ked derive --element {} --format latex", element.name(), element.dofs.len(), element.name());
+    let _ = writeln!(
+        out,
+        "% Derived element {} ({} DOFs); regenerate with: ked derive --element {} --format latex",
+        element.name(),
+        element.dofs.len(),
+        element.name()
+    );
     for (key, title, m) in element.objects() {
-        let _ = writeln!(out, "\\paragraph{{{}}} {}", key.replace('_', "\\_"), title.replace('_', "\\_").replace('^', "\\^{}"));
+        let _ = writeln!(
+            out,
+            "\\paragraph{{{}}} {}",
+            key.replace('_', "\\_"),
+            title.replace('_', "\\_").replace('^', "\\^{}")
+        );
         let _ = writeln!(out, "\\[\n\\begin{{bmatrix}}");
         for i in 0..m.rows() {
             let cells: Vec<String> = (0..m.cols()).map(|j| m.get(i, j).to_latex()).collect();

@@ -13,9 +13,7 @@ pub fn rotation(spec: &ElementSpec) -> Matrix {
     let dofs = spec.dof_list();
     let mut t = Matrix::identity(dofs.len());
     for node in 0..2u8 {
-        let find = |field| {
-            dofs.iter().position(|d| d.node == node && d.field == field && d.derivative == 0).unwrap()
-        };
+        let find = |field| dofs.iter().position(|d| d.node == node && d.field == field && d.derivative == 0).unwrap();
         let (iu, iw) = (find(Field::U), find(Field::W));
         let (c, s) = (Poly::var(Var::C), Poly::var(Var::S));
         t.set(iu, iu, c.clone());

@@ -23,9 +23,18 @@ pub struct ElementSpec {
 pub const MAX_CONTINUITY: u32 = 8;
 
 impl ElementSpec {
-    pub const CUBIC: ElementSpec = ElementSpec { continuity: 1, axial_continuity: 0 };
-    pub const QUINTIC: ElementSpec = ElementSpec { continuity: 2, axial_continuity: 0 };
-    pub const SEPTIC: ElementSpec = ElementSpec { continuity: 3, axial_continuity: 0 };
+    pub const CUBIC: ElementSpec = ElementSpec {
+        continuity: 1,
+        axial_continuity: 0,
+    };
+    pub const QUINTIC: ElementSpec = ElementSpec {
+        continuity: 2,
+        axial_continuity: 0,
+    };
+    pub const SEPTIC: ElementSpec = ElementSpec {
+        continuity: 3,
+        axial_continuity: 0,
+    };
 
     pub fn new(continuity: u32, axial_continuity: u32) -> Result<Self, String> {
         if !(1..=MAX_CONTINUITY).contains(&continuity) {
@@ -72,10 +81,18 @@ impl ElementSpec {
         let mut out = Vec::with_capacity(self.dofs());
         for node in 0..2 {
             for d in 0..=self.axial_continuity {
-                out.push(Dof { node, field: Field::U, derivative: d });
+                out.push(Dof {
+                    node,
+                    field: Field::U,
+                    derivative: d,
+                });
             }
             for d in 0..=self.continuity {
-                out.push(Dof { node, field: Field::W, derivative: d });
+                out.push(Dof {
+                    node,
+                    field: Field::W,
+                    derivative: d,
+                });
             }
         }
         out

@@ -85,7 +85,9 @@ pub fn element_kernels_source(input: proc_macro::TokenStream) -> proc_macro::Tok
     let input = TokenStream::from(input);
     let header = format!("Expansion of `ked_derive::element_kernels!({input})`.");
     match expand(input) {
-        Ok(tokens) => LitStr::new(&ked_codegen::emit::format_file(&header, tokens), Span::call_site()).into_token_stream().into(),
+        Ok(tokens) => LitStr::new(&ked_codegen::emit::format_file(&header, tokens), Span::call_site())
+            .into_token_stream()
+            .into(),
         Err(e) => e.into_compile_error().into(),
     }
 }
@@ -136,7 +138,9 @@ struct Args {
 
 impl Parse for Args {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        Ok(Args { args: Punctuated::parse_terminated(input)? })
+        Ok(Args {
+            args: Punctuated::parse_terminated(input)?,
+        })
     }
 }
 

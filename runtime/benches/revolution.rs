@@ -31,7 +31,11 @@ fn scenes() -> Vec<(&'static str, Scene, bool)> {
         ("bundled-linear", linear(BUNDLED), true),
         ("bundled-with-geometric-stiffness", parse(BUNDLED), false),
         ("flexible-crank-linear", linear(FLEXIBLE_CRANK), true),
-        ("flexible-crank-condensed-linear", linear(&FLEXIBLE_CRANK.replace("axial = \"flexible\"", "axial = \"rigid\"")), true),
+        (
+            "flexible-crank-condensed-linear",
+            linear(&FLEXIBLE_CRANK.replace("axial = \"flexible\"", "axial = \"rigid\"")),
+            true,
+        ),
     ]
 }
 
@@ -126,7 +130,13 @@ fn baseline_revolution(scene: &Scene) -> DVector<f64> {
             let (me, ge, ke, ese, q) = match link.kind {
                 Kind::Quintic => {
                     use ked_kernels::quintic as q;
-                    (dm(&q::mass(l, mu)), dm(&q::gyroscopic(l, mu, w)), dm(&q::dynamic_stiffness(l, mu, ea, ei, w, al)), dm(&q::stiffness(l, ea, ei)), dv(&q::load_accel(l, mu, w, al, ax, ay)))
+                    (
+                        dm(&q::mass(l, mu)),
+                        dm(&q::gyroscopic(l, mu, w)),
+                        dm(&q::dynamic_stiffness(l, mu, ea, ei, w, al)),
+                        dm(&q::stiffness(l, ea, ei)),
+                        dv(&q::load_accel(l, mu, w, al, ax, ay)),
+                    )
                 }
                 _ => unimplemented!("the bench scene uses quintic elements"),
             };
@@ -184,8 +194,15 @@ fn bench(c: &mut Criterion) {
             // The two implementations integrate the same equations: check before timing.
             let (a, b) = (ked_revolution(&sc), baseline_revolution(&sc));
             let scale = a.amax().max(f64::MIN_POSITIVE);
-            assert!((&a - &b).amax() <= 1e-8 * scale, "ked and baseline differ by {:e} of {:e}", (&a - &b).amax(), scale);
-            group.bench_with_input(BenchmarkId::new("nalgebra-baseline", &label), &sc, |bch, sc| bch.iter(|| baseline_revolution(sc)));
+            assert!(
+                (&a - &b).amax() <= 1e-8 * scale,
+                "ked and baseline differ by {:e} of {:e}",
+                (&a - &b).amax(),
+                scale
+            );
+            group.bench_with_input(BenchmarkId::new("nalgebra-baseline", &label), &sc, |bch, sc| {
+                bch.iter(|| baseline_revolution(sc))
+            });
         }
     }
     group.finish();

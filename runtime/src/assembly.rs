@@ -205,7 +205,9 @@ impl Model {
     /// Builds the model of a validated scene.
     pub fn new(scene: &Scene, mechanism: AnyMechanism) -> Result<Model, String> {
         let names = scene.link_names();
-        let link_states = mechanism.solve(CrankState::new(scene.drive.start_angle.0, 0.0, 0.0)).map_err(|e| e.to_string())?;
+        let link_states = mechanism
+            .solve(CrankState::new(scene.drive.start_angle.0, 0.0, 0.0))
+            .map_err(|e| e.to_string())?;
         let rho = scene.material.density.0;
         let e_mod = scene.material.youngs_modulus.0;
         // Joints of each link's (start, end): four-bar crank M→A, coupler A→B, rocker Q→B.
@@ -234,7 +236,11 @@ impl Model {
             let kind_name = spec.element.clone().unwrap_or_else(|| scene.model.element.clone());
             let kind = Kind::from_name(&kind_name).ok_or_else(|| format!("unknown element {kind_name}"))?;
             // A rigid link moves as one body: one element carries every rigid motion.
-            let n = if spec.rigid { 1 } else { spec.elements.unwrap_or(scene.model.elements_per_link) };
+            let n = if spec.rigid {
+                1
+            } else {
+                spec.elements.unwrap_or(scene.model.elements_per_link)
+            };
             let width = spec.width.map_or(scene.section.width.0, |q| q.0);
             let depth = spec.depth.map_or(scene.section.depth.0, |q| q.0);
             let area = width * depth;
@@ -245,7 +251,13 @@ impl Model {
             // Node DOFs along the link: (U, V) then w', …, w^(k).
             let mut node_dofs: Vec<Vec<Option<usize>>> = Vec::with_capacity(n + 1);
             for node in 0..=n {
-                let at = if node == 0 { Some(ends[j].0) } else if node == n { Some(ends[j].1) } else { None };
+                let at = if node == 0 {
+                    Some(ends[j].0)
+                } else if node == n {
+                    Some(ends[j].1)
+                } else {
+                    None
+                };
                 let mut d = Vec::with_capacity(k + 2);
                 match at {
                     Some(Joint::Ground(_)) => d.extend([None, None]),
@@ -309,7 +321,13 @@ impl Model {
                 let mut dofs = node_dofs[e].clone();
                 dofs.extend(node_dofs[e + 1].iter().copied());
                 let free = dofs.iter().enumerate().filter_map(|(i, d)| d.map(|g| (i, g))).collect();
-                elements.push(Element { link: j, start: length * e as f64 / n as f64, length: length / n as f64, dofs, free });
+                elements.push(Element {
+                    link: j,
+                    start: length * e as f64 / n as f64,
+                    length: length / n as f64,
+                    dofs,
+                    free,
+                });
             }
             links.push(Link {
                 name,
@@ -335,13 +353,28 @@ impl Model {
             let mass = lm.mass.map(|q| q.0).or(lm.weight.map(|w| w.0 / STANDARD_GRAVITY)).unwrap_or(0.0);
             let (jn, uv) = *joints.iter().find(|(n, _)| *n == lm.joint).ok_or_else(|| format!("no joint {}", lm.joint))?;
             let link_end = ends.iter().position(|(_, b)| b.name() == jn).map(|l| (l, true)).unwrap_or((0, true));
-            lumped.push(LumpedMass { joint: jn, mass, dofs: uv, link_end });
+            lumped.push(LumpedMass {
+                joint: jn,
+                mass,
+                dofs: uv,
+                link_end,
+            });
         }
         let drive_spring = match scene.drive.mode {
             DriveMode::Compliant => Some((scene.drive.stiffness.map_or(0.0, |q| q.0), scene.drive.inertia.map_or(0.0, |q| q.0))),
             _ => None,
         };
-        Ok(Model { mechanism, links, elements, lumped, dofs: next, labels, drive_dof, drive_spring, joints })
+        Ok(Model {
+            mechanism,
+            links,
+            elements,
+            lumped,
+            dofs: next,
+            labels,
+            drive_dof,
+            drive_spring,
+            joints,
+        })
     }
 
     /// Assembles M, C, K and f in global axes at one rigid configuration into `out`
@@ -516,7 +549,12 @@ pub struct Assembled {
 
 impl Assembled {
     pub fn new(n: usize) -> Self {
-        Assembled { mass: DMatrix::zeros(n, n), damping: DMatrix::zeros(n, n), stiffness: DMatrix::zeros(n, n), force: DVector::zeros(n) }
+        Assembled {
+            mass: DMatrix::zeros(n, n),
+            damping: DMatrix::zeros(n, n),
+            stiffness: DMatrix::zeros(n, n),
+            force: DVector::zeros(n),
+        }
     }
 
     fn clear(&mut self) {

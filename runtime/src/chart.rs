@@ -48,7 +48,9 @@ struct Axis {
 impl Axis {
     fn new(values: impl Iterator<Item = f64>, log: bool, fixed: Option<(f64, f64)>, p0: f64, p1: f64) -> Axis {
         let (mut lo, mut hi) = fixed.unwrap_or_else(|| {
-            values.filter(|v| v.is_finite() && (!log || *v > 0.0)).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+            values
+                .filter(|v| v.is_finite() && (!log || *v > 0.0))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
         });
         // No finite data (lo = +∞, hi = −∞): a default range.
         if lo > hi {
@@ -64,7 +66,11 @@ impl Axis {
     }
 
     fn at(&self, v: f64) -> f64 {
-        let f = if self.log { (v.log10() - self.lo.log10()) / (self.hi.log10() - self.lo.log10()) } else { (v - self.lo) / (self.hi - self.lo) };
+        let f = if self.log {
+            (v.log10() - self.lo.log10()) / (self.hi.log10() - self.lo.log10())
+        } else {
+            (v - self.lo) / (self.hi - self.lo)
+        };
         self.p0 + f * (self.p1 - self.p0)
     }
 
@@ -107,15 +113,44 @@ impl Chart {
         );
         for t in x.ticks() {
             let px = x.at(t);
-            let _ = writeln!(s, "<line x1=\"{px:.1}\" y1=\"{mt}\" x2=\"{px:.1}\" y2=\"{}\" stroke=\"#ddd\"/><text x=\"{px:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>", h - mb, h - mb + 16.0, x.label(t));
+            let _ = writeln!(
+                s,
+                "<line x1=\"{px:.1}\" y1=\"{mt}\" x2=\"{px:.1}\" y2=\"{}\" stroke=\"#ddd\"/><text x=\"{px:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+                h - mb,
+                h - mb + 16.0,
+                x.label(t)
+            );
         }
         for t in y.ticks() {
             let py = y.at(t);
-            let _ = writeln!(s, "<line x1=\"{ml}\" y1=\"{py:.1}\" x2=\"{}\" y2=\"{py:.1}\" stroke=\"#ddd\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>", w - mr, ml - 6.0, py + 4.0, y.label(t));
+            let _ = writeln!(
+                s,
+                "<line x1=\"{ml}\" y1=\"{py:.1}\" x2=\"{}\" y2=\"{py:.1}\" stroke=\"#ddd\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>",
+                w - mr,
+                ml - 6.0,
+                py + 4.0,
+                y.label(t)
+            );
         }
-        let _ = writeln!(s, "<rect x=\"{ml}\" y=\"{mt}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#888\"/>", w - mr - ml, h - mb - mt);
-        let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>", (ml + w - mr) / 2.0, h - 12.0, escape(&self.x_label));
-        let _ = writeln!(s, "<text transform=\"translate(18,{}) rotate(-90)\" text-anchor=\"middle\">{}</text>", (mt + h - mb) / 2.0, escape(&self.y_label));
+        let _ = writeln!(
+            s,
+            "<rect x=\"{ml}\" y=\"{mt}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#888\"/>",
+            w - mr - ml,
+            h - mb - mt
+        );
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+            (ml + w - mr) / 2.0,
+            h - 12.0,
+            escape(&self.x_label)
+        );
+        let _ = writeln!(
+            s,
+            "<text transform=\"translate(18,{}) rotate(-90)\" text-anchor=\"middle\">{}</text>",
+            (mt + h - mb) / 2.0,
+            escape(&self.y_label)
+        );
         let inside = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite() && (!self.log_x || p.0 > 0.0) && (!self.log_y || p.1 > 0.0);
         for (i, series) in self.series.iter().enumerate() {
             let color = PALETTE[series.color % PALETTE.len()];
@@ -129,15 +164,31 @@ impl Chart {
                 stroke => {
                     let dash = if stroke == Stroke::Dashed { " stroke-dasharray=\"6 4\"" } else { "" };
                     let path: Vec<String> = pts.iter().map(|(px, py)| format!("{px:.1},{py:.1}")).collect();
-                    let _ = writeln!(s, "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"1.5\"{dash} points=\"{}\"/>", path.join(" "));
+                    let _ = writeln!(
+                        s,
+                        "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"1.5\"{dash} points=\"{}\"/>",
+                        path.join(" ")
+                    );
                 }
             }
             let ly = mt + 10.0 + 16.0 * i as f64;
             let lx = w - mr + 12.0;
             let mark = match series.stroke {
-                Stroke::Markers => format!("<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"3.5\" fill=\"none\" stroke=\"{color}\"/>", lx + 10.0, ly - 4.0),
-                Stroke::Dashed => format!("<line x1=\"{lx}\" y1=\"{0:.1}\" x2=\"{1}\" y2=\"{0:.1}\" stroke=\"{color}\" stroke-dasharray=\"6 4\"/>", ly - 4.0, lx + 20.0),
-                Stroke::Solid => format!("<line x1=\"{lx}\" y1=\"{0:.1}\" x2=\"{1}\" y2=\"{0:.1}\" stroke=\"{color}\"/>", ly - 4.0, lx + 20.0),
+                Stroke::Markers => format!(
+                    "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"3.5\" fill=\"none\" stroke=\"{color}\"/>",
+                    lx + 10.0,
+                    ly - 4.0
+                ),
+                Stroke::Dashed => format!(
+                    "<line x1=\"{lx}\" y1=\"{0:.1}\" x2=\"{1}\" y2=\"{0:.1}\" stroke=\"{color}\" stroke-dasharray=\"6 4\"/>",
+                    ly - 4.0,
+                    lx + 20.0
+                ),
+                Stroke::Solid => format!(
+                    "<line x1=\"{lx}\" y1=\"{0:.1}\" x2=\"{1}\" y2=\"{0:.1}\" stroke=\"{color}\"/>",
+                    ly - 4.0,
+                    lx + 20.0
+                ),
             };
             let _ = writeln!(s, "{mark}<text x=\"{}\" y=\"{ly:.1}\">{}</text>", lx + 26.0, escape(&series.name));
         }

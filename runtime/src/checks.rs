@@ -42,7 +42,11 @@ pub fn full_turn(mechanism: &AnyMechanism) -> Result<(), RunError> {
     let (f2_lo, f2_hi) = (b * b + c * c - root, b * b + c * c + root);
     let geometry = mechanism.geometry();
     if f2_max < f2_lo || f2_min > f2_hi {
-        return Err(RunError::CannotTurn { geometry, from_deg: 0.0, to_deg: 360.0 });
+        return Err(RunError::CannotTurn {
+            geometry,
+            from_deg: 0.0,
+            to_deg: 360.0,
+        });
     }
     // The crank angle in [0, π] at which f² takes a value.
     let angle_deg = |f2: f64| ((a * a + d * d - f2) / (2.0 * a * d)).clamp(-1.0, 1.0).acos().to_degrees();
@@ -53,7 +57,11 @@ pub fn full_turn(mechanism: &AnyMechanism) -> Result<(), RunError> {
         }
         if s2 > -tol2 {
             // The loop closes at the end itself, folded flat: a dead centre.
-            return Err(RunError::Kinematics(KinematicsError::DeadCentre { geometry, angle_deg: end_deg, sin_mu: s2.max(0.0).sqrt() }));
+            return Err(RunError::Kinematics(KinematicsError::DeadCentre {
+                geometry,
+                angle_deg: end_deg,
+                sin_mu: s2.max(0.0).sqrt(),
+            }));
         }
         debug_assert!(outside);
         let limit = angle_deg(if end_deg == 0.0 { f2_lo } else { f2_hi });
@@ -137,7 +145,14 @@ fn spin_of(sys: &System, omega: &[f64]) -> Vec<Spin> {
                 _ => ("pinned-pinned", PI),
             };
             let first_bending = lambda * lambda * (link.ei / (link.mass_per_length * link.length.powi(4))).sqrt();
-            Spin { link: link.name, omega: omega[j], ends, lambda, first_bending, ratio: (omega[j] / first_bending).powi(2) }
+            Spin {
+                link: link.name,
+                omega: omega[j],
+                ends,
+                lambda,
+                first_bending,
+                ratio: (omega[j] / first_bending).powi(2),
+            }
         })
         .collect()
 }
@@ -145,7 +160,12 @@ fn spin_of(sys: &System, omega: &[f64]) -> Vec<Spin> {
 /// A warning for every link without geometric stiffening with (θ̇/ω₁)² ≥
 /// [`SPIN_WARNING_RATIO`], the crank at `speed`.
 pub fn spin_warnings(sys: &System, speed: f64) -> Vec<String> {
-    let stiffened = |name: &str| sys.model.links.iter().any(|l| l.name == name && l.effects.resolve(&sys.terms).geometric_stiffness);
+    let stiffened = |name: &str| {
+        sys.model
+            .links
+            .iter()
+            .any(|l| l.name == name && l.effects.resolve(&sys.terms).geometric_stiffness)
+    };
     spin(sys, speed)
         .into_iter()
         .filter(|s| s.ratio >= SPIN_WARNING_RATIO && !stiffened(s.link))
@@ -169,7 +189,12 @@ mod tests {
     const INCH: f64 = 0.0254;
 
     fn fourbar(ground: f64, crank: f64, coupler: f64, rocker: f64) -> AnyMechanism {
-        let lengths = FourBarLengths { ground: ground * INCH, crank: crank * INCH, coupler: coupler * INCH, rocker: rocker * INCH };
+        let lengths = FourBarLengths {
+            ground: ground * INCH,
+            crank: crank * INCH,
+            coupler: coupler * INCH,
+            rocker: rocker * INCH,
+        };
         AnyMechanism::FourBar(FourBar::new(Ground::default(), lengths, Branch::Open).unwrap())
     }
 
@@ -192,7 +217,9 @@ mod tests {
     #[test]
     fn issue7_the_band_where_the_loop_does_not_close_is_exact() {
         for (m, inner) in [(fourbar(11.0, 7.0, 2.0, 12.0), false), (fourbar(11.0, 7.0, 10.0, 15.0), true)] {
-            let Err(RunError::CannotTurn { from_deg, to_deg, .. }) = full_turn(&m) else { panic!("turns") };
+            let Err(RunError::CannotTurn { from_deg, to_deg, .. }) = full_turn(&m) else {
+                panic!("turns")
+            };
             assert!(from_deg < to_deg && to_deg - from_deg < 360.0);
             assert_eq!(inner, from_deg < 0.0, "{from_deg} {to_deg}");
             for edge in [from_deg, to_deg] {
@@ -202,7 +229,9 @@ mod tests {
             }
         }
         // Coupler 2 in: the diagonal f exceeds b + c = 14 in where cos θ₁ < (49 + 121 − 196)/154.
-        let Err(RunError::CannotTurn { from_deg, .. }) = full_turn(&fourbar(11.0, 7.0, 2.0, 12.0)) else { unreachable!() };
+        let Err(RunError::CannotTurn { from_deg, .. }) = full_turn(&fourbar(11.0, 7.0, 2.0, 12.0)) else {
+            unreachable!()
+        };
         assert!((from_deg - (-26.0f64 / 154.0).acos().to_degrees()).abs() < 1e-9);
     }
 
@@ -210,12 +239,17 @@ mod tests {
     fn issue7_a_change_point_linkage_reports_its_dead_centre() {
         // 7 + 11 = 10 + 8: it folds flat, fully extended, at θ₁ = 180°.
         let err = full_turn(&fourbar(11.0, 7.0, 10.0, 8.0)).unwrap_err();
-        let RunError::Kinematics(KinematicsError::DeadCentre { angle_deg, sin_mu, .. }) = err else { panic!("{err}") };
+        let RunError::Kinematics(KinematicsError::DeadCentre { angle_deg, sin_mu, .. }) = err else {
+            panic!("{err}")
+        };
         assert_eq!(angle_deg, 180.0);
         assert!(sin_mu < DEAD_CENTRE_TOL);
         // Folded over itself at θ₁ = 0 instead: d − a = c − b.
         let err = full_turn(&fourbar(11.0, 7.0, 10.0, 14.0)).unwrap_err();
-        assert!(matches!(err, RunError::Kinematics(KinematicsError::DeadCentre { angle_deg, .. }) if angle_deg == 0.0), "{err}");
+        assert!(
+            matches!(err, RunError::Kinematics(KinematicsError::DeadCentre { angle_deg, .. }) if angle_deg == 0.0),
+            "{err}"
+        );
         assert!(err.to_string().contains("dead centre at crank angle 0.000000°"), "{err}");
     }
 

@@ -44,10 +44,15 @@ impl Constraints {
                 if axial_rigid || link.rigid {
                     // u(L) − u(0) = 0 with u = U cos θ + V sin θ.
                     rows.push(
-                        [term(u2, 0.0, 1.0, 0.0), term(v2, 0.0, 0.0, 1.0), term(u1, 0.0, -1.0, 0.0), term(v1, 0.0, 0.0, -1.0)]
-                            .into_iter()
-                            .flatten()
-                            .collect(),
+                        [
+                            term(u2, 0.0, 1.0, 0.0),
+                            term(v2, 0.0, 0.0, 1.0),
+                            term(u1, 0.0, -1.0, 0.0),
+                            term(v1, 0.0, 0.0, -1.0),
+                        ]
+                        .into_iter()
+                        .flatten()
+                        .collect(),
                     );
                 }
                 if link.rigid {
@@ -150,7 +155,13 @@ struct Work {
 
 impl Work {
     fn new(m: usize, r: usize) -> Work {
-        Work { lu: crate::integrators::lu::Lu::new(m), gd: DMatrix::zeros(m, m), col: DVector::zeros(m), x: DMatrix::zeros(m, r), xd: DMatrix::zeros(m, r) }
+        Work {
+            lu: crate::integrators::lu::Lu::new(m),
+            gd: DMatrix::zeros(m, m),
+            col: DVector::zeros(m),
+            x: DMatrix::zeros(m, r),
+            xd: DMatrix::zeros(m, r),
+        }
     }
 }
 
@@ -221,7 +232,15 @@ impl Reduction {
     /// the choice was made (the caller then chooses anew).
     pub fn update_checked(&mut self, c: &Constraints, states: &[LinkState], ratio: f64) -> Result<(), String> {
         c.rates(states, &mut self.g, &mut self.g1, &mut self.g2);
-        let Reduction { dependent: dep, independent: ind, g, g1, g2, work: w, .. } = self;
+        let Reduction {
+            dependent: dep,
+            independent: ind,
+            g,
+            g1,
+            g2,
+            work: w,
+            ..
+        } = self;
         for (k, &d) in dep.iter().enumerate() {
             w.gd.set_column(k, &g.column(d));
         }

@@ -102,7 +102,12 @@ impl Effect {
 pub fn assembly_time(sys: &System, terms: &Terms, configs: usize, batches: usize) -> Result<f64, RunError> {
     let period = std::f64::consts::TAU / sys.drive.speed().abs();
     let states: Vec<Vec<LinkState>> = (0..configs)
-        .map(|i| sys.model.mechanism.solve(sys.drive.crank(period * i as f64 / configs as f64)).map(|s| s.to_vec()))
+        .map(|i| {
+            sys.model
+                .mechanism
+                .solve(sys.drive.crank(period * i as f64 / configs as f64))
+                .map(|s| s.to_vec())
+        })
         .collect::<Result<_, _>>()?;
     let mut out = Assembled::new(sys.model.dofs);
     let mut times = Vec::with_capacity(batches);
@@ -199,14 +204,29 @@ pub fn contributions(scene: &Scene) -> Result<Study, String> {
         let cost = assembly_cost(&sys, &on, &off, configs, batches).map_err(|e| e.to_string())?;
         rows.push(Contribution { effect, in_scene, peaks, cost });
     }
-    Ok(Study { links: sys.model.links.iter().map(|l| l.name).collect(), baseline, baseline_assembly, rows })
+    Ok(Study {
+        links: sys.model.links.iter().map(|l| l.name).collect(),
+        baseline,
+        baseline_assembly,
+        rows,
+    })
 }
 
 /// The study as a Markdown table.
 pub fn contributions_markdown(title: &str, s: &Study) -> String {
     use std::fmt::Write as _;
     let mut md = String::new();
-    let _ = writeln!(md, "**{title}**: peak |midspan bending strain| with the scene's effects: {}; one assembly {:.1} µs.\n", s.links.iter().zip(&s.baseline).map(|(l, p)| format!("{l} {p:.1} µε")).collect::<Vec<_>>().join(", "), 1e6 * s.baseline_assembly);
+    let _ = writeln!(
+        md,
+        "**{title}**: peak |midspan bending strain| with the scene's effects: {}; one assembly {:.1} µs.\n",
+        s.links
+            .iter()
+            .zip(&s.baseline)
+            .map(|(l, p)| format!("{l} {p:.1} µε"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        1e6 * s.baseline_assembly
+    );
     let _ = write!(md, "| effect | in scene | switched |");
     for l in &s.links {
         let _ = write!(md, " {l} peak µε (change) |");
@@ -214,7 +234,13 @@ pub fn contributions_markdown(title: &str, s: &Study) -> String {
     let _ = writeln!(md, " cost µs/assembly |");
     let _ = writeln!(md, "|---|---|---|{}---|", "---|".repeat(s.links.len()));
     for r in &s.rows {
-        let _ = write!(md, "| `{}` | {} | {} |", r.effect.name(), if r.in_scene { "on" } else { "off" }, if r.in_scene { "off" } else { "on" });
+        let _ = write!(
+            md,
+            "| `{}` | {} | {} |",
+            r.effect.name(),
+            if r.in_scene { "on" } else { "off" },
+            if r.in_scene { "off" } else { "on" }
+        );
         match &r.peaks {
             Ok(p) => {
                 for (v, b) in p.iter().zip(&s.baseline) {

@@ -40,8 +40,7 @@ use std::io::{self, Write};
 use nalgebra::{SMatrix, SVector};
 
 use crate::kinematics::{
-    add, cross, dot, perp, scale, sub, CrankState, DrivenLink, FourBar, KinematicsError, LinkState,
-    Mechanism, SliderCrank, Vec2, DEAD_CENTRE_TOL,
+    add, cross, dot, perp, scale, sub, CrankState, DrivenLink, FourBar, KinematicsError, LinkState, Mechanism, SliderCrank, Vec2, DEAD_CENTRE_TOL,
 };
 
 /// The mass of a link: uniform μ per unit length plus point masses at its start and end nodes.
@@ -78,11 +77,7 @@ impl LinkMass {
 
     /// The same link with point masses (kg) at its start and end nodes.
     pub const fn with_node_masses(self, start_mass: f64, end_mass: f64) -> Self {
-        Self {
-            start_mass,
-            end_mass,
-            ..self
-        }
+        Self { start_mass, end_mass, ..self }
     }
 
     /// The moments of the whole link of length `length`: μL + m₀ + m₁, μL²/2 + m₁L, μL³/3 + m₁L².
@@ -129,10 +124,7 @@ impl Load {
 fn required(link: &LinkState, m: MassMoments, gravity: Vec2) -> Load {
     let e = link.direction();
     let a_rel = sub(link.start_acc, gravity);
-    let spin = sub(
-        scale(link.alpha, perp(e)),
-        scale(link.omega * link.omega, e),
-    );
+    let spin = sub(scale(link.alpha, perp(e)), scale(link.omega * link.omega, e));
     Load {
         force: add(scale(m.mass, a_rel), scale(m.first, spin)),
         moment: m.second * link.alpha + m.first * cross(e, a_rel),
@@ -154,13 +146,7 @@ pub fn required_load(link: &LinkState, mass: &LinkMass, gravity: Vec2) -> Load {
 /// (moments and forces at the centres of the links).
 ///
 /// From the balance of [0, ξ]: N = F_seg − F_start, M = M_seg − M_start − ξ e × N.
-pub fn section_load(
-    link: &LinkState,
-    mass: &LinkMass,
-    gravity: Vec2,
-    start: Load,
-    xi: f64,
-) -> Load {
+pub fn section_load(link: &LinkState, mass: &LinkMass, gravity: Vec2, start: Load, xi: f64) -> Load {
     let seg = required(link, mass.segment(xi), gravity);
     let force = sub(seg.force, start.force);
     let moment = seg.moment - start.moment - xi * cross(link.direction(), force);
@@ -246,13 +232,7 @@ where
 
 /// Adds the moment r × F of an unknown force (columns `col`, `col + 1`) with sign `sign` to row
 /// `row`: coefficient −r_y on F_x and r_x on F_y.
-fn moment_of<const N: usize>(
-    d: &mut SMatrix<f64, N, N>,
-    row: usize,
-    col: usize,
-    r: Vec2,
-    sign: f64,
-) {
+fn moment_of<const N: usize>(d: &mut SMatrix<f64, N, N>, row: usize, col: usize, r: Vec2, sign: f64) {
     d[(row, col)] += -sign * r[1];
     d[(row, col + 1)] += sign * r[0];
 }
@@ -268,11 +248,7 @@ fn moment_of<const N: usize>(
 /// coupler (A→B):  F_A − F_B = F₂,           − r₂ × F_B = M₂,     r₂ = B − A
 /// rocker  (Q→B):  F_Q + F_B = F₃,             r₃ × F_B = M₃,     r₃ = B − Q
 /// ```
-pub fn fourbar_loads(
-    links: &[LinkState; 3],
-    masses: &[LinkMass; 3],
-    gravity: Vec2,
-) -> Result<FourBarLoads, InverseDynamicsError> {
+pub fn fourbar_loads(links: &[LinkState; 3], masses: &[LinkMass; 3], gravity: Vec2) -> Result<FourBarLoads, InverseDynamicsError> {
     let [_, coupler, rocker] = links;
     let sin_mu = cross(coupler.direction(), rocker.direction());
     if sin_mu.abs() < DEAD_CENTRE_TOL {
@@ -341,10 +317,7 @@ pub fn slider_crank_loads(
     slider_mass: f64,
     gravity: Vec2,
 ) -> Result<SliderCrankLoads, InverseDynamicsError> {
-    let u = [
-        mechanism.ground().angle.cos(),
-        mechanism.ground().angle.sin(),
-    ];
+    let u = [mechanism.ground().angle.cos(), mechanism.ground().angle.sin()];
     let n = perp(u);
     let rod = &links[1];
     // The rod square to the slide makes N and the rod force indistinguishable.
@@ -401,12 +374,7 @@ pub struct DrivenLinkLoads {
 }
 
 /// The root load and the hub torque that drive `link` (from [`DrivenLink`]'s `solve`) rigidly.
-pub fn driven_link_loads(
-    mechanism: &DrivenLink,
-    link: &LinkState,
-    mass: &LinkMass,
-    gravity: Vec2,
-) -> DrivenLinkLoads {
+pub fn driven_link_loads(mechanism: &DrivenLink, link: &LinkState, mass: &LinkMass, gravity: Vec2) -> DrivenLinkLoads {
     let root = required_load(link, mass, gravity);
     let arm = sub(link.start, mechanism.ground().origin);
     DrivenLinkLoads {
@@ -445,8 +413,7 @@ pub fn fourbar_force_table(
 
 /// The header of [`write_forces_csv`]. Joints are named as in the thesis (Fig. 5): M crank
 /// pivot, A crank pin, B rocker pin, Q rocker pivot.
-pub const FORCES_CSV_HEADER: &str =
-    "crank_angle_deg,M_Fx_N,M_Fy_N,A_Fx_N,A_Fy_N,B_Fx_N,B_Fy_N,Q_Fx_N,Q_Fy_N,torque_N_m";
+pub const FORCES_CSV_HEADER: &str = "crank_angle_deg,M_Fx_N,M_Fy_N,A_Fx_N,A_Fy_N,B_Fx_N,B_Fy_N,Q_Fx_N,Q_Fy_N,torque_N_m";
 
 /// Writes a four-bar force table as CSV (`forces.csv`): the crank angle from the ground line in
 /// degrees, each joint's force components (N, global axes) and the input torque (N·m).
@@ -460,11 +427,7 @@ pub fn write_forces_csv<W: Write>(mut out: W, rows: &[ForceRow]) -> io::Result<(
     for row in rows {
         let l = &row.loads;
         write!(out, "{:.6}", row.crank.angle.to_degrees())?;
-        for v in [l.crank_pivot, l.crank_pin, l.rocker_pin, l.rocker_pivot]
-            .iter()
-            .flatten()
-            .chain([&l.torque])
-        {
+        for v in [l.crank_pivot, l.crank_pin, l.rocker_pin, l.rocker_pivot].iter().flatten().chain([&l.torque]) {
             write!(out, ",{v:e}")?;
         }
         writeln!(out)?;
@@ -475,9 +438,7 @@ pub fn write_forces_csv<W: Write>(mut out: W, rows: &[ForceRow]) -> io::Result<(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::{
-        Branch, ConstantSpeed, Drive, FourBarLengths, Ground, PointState, SliderCrankLengths,
-    };
+    use crate::kinematics::{Branch, ConstantSpeed, Drive, FourBarLengths, Ground, PointState, SliderCrankLengths};
     use proptest::prelude::*;
     use std::f64::consts::PI;
 
@@ -511,11 +472,7 @@ mod tests {
     /// Integrals over a link's mass of f(point): the uniform part by two-point Gauss–Legendre,
     /// exact because every integrand used is at most quadratic in ξ, the node masses directly.
     /// Independent of `LinkMass::moments` and of the Newton–Euler system.
-    fn integrate<const K: usize>(
-        link: &LinkState,
-        mass: &LinkMass,
-        f: impl Fn(&PointState) -> [f64; K],
-    ) -> [f64; K] {
+    fn integrate<const K: usize>(link: &LinkState, mass: &LinkMass, f: impl Fn(&PointState) -> [f64; K]) -> [f64; K] {
         let l = link.length;
         let mut sum = [0.0; K];
         let mut add_mass = |dm: f64, p: PointState| {
@@ -553,11 +510,7 @@ mod tests {
         links
             .iter()
             .zip(masses)
-            .map(|(link, mass)| {
-                integrate(link, mass, |p| {
-                    [0.5 * dot(p.vel, p.vel) - dot(gravity, p.pos)]
-                })[0]
-            })
+            .map(|(link, mass)| integrate(link, mass, |p| [0.5 * dot(p.vel, p.vel) - dot(gravity, p.pos)])[0])
             .sum()
     }
 
@@ -587,27 +540,12 @@ mod tests {
                         let m = links[0].start;
                         let q = fb.rocker_pivot();
                         let f = add(loads.crank_pivot, loads.rocker_pivot);
-                        let moment = loads.torque
-                            + cross(m, loads.crank_pivot)
-                            + cross(q, loads.rocker_pivot);
-                        rows.push([
-                            (loads.torque * crank.omega, power),
-                            ((f[0] - fx).hypot(f[1] - fy), fx.hypot(fy)),
-                            (moment, mz),
-                        ]);
+                        let moment = loads.torque + cross(m, loads.crank_pivot) + cross(q, loads.rocker_pivot);
+                        rows.push([(loads.torque * crank.omega, power), ((f[0] - fx).hypot(f[1] - fy), fx.hypot(fy)), (moment, mz)]);
                     }
                     for k in 0..3 {
                         let scale = rows.iter().map(|r| r[k].1.abs()).fold(0.0, f64::max);
-                        let err = rows
-                            .iter()
-                            .map(|r| {
-                                if k == 1 {
-                                    r[k].0
-                                } else {
-                                    (r[k].0 - r[k].1).abs()
-                                }
-                            })
-                            .fold(0.0, f64::max);
+                        let err = rows.iter().map(|r| if k == 1 { r[k].0 } else { (r[k].0 - r[k].1).abs() }).fold(0.0, f64::max);
                         worst[k] = worst[k].max(err / scale);
                     }
                 }
@@ -663,9 +601,7 @@ mod tests {
             let t = i as f64 * (2.0 * PI / drive.omega) / 360.0;
             let links = fb.solve(drive.crank(t)).unwrap();
             let power = fourbar_loads(&links, &masses, GRAVITY).unwrap().torque * drive.omega;
-            let fd = (e_at(t - 2.0 * h) - 8.0 * e_at(t - h) + 8.0 * e_at(t + h)
-                - e_at(t + 2.0 * h))
-                / (12.0 * h);
+            let fd = (e_at(t - 2.0 * h) - 8.0 * e_at(t - h) + 8.0 * e_at(t + h) - e_at(t + 2.0 * h)) / (12.0 * h);
             worst = worst.max((power - fd).abs());
             peak = peak.max(power.abs());
         }
@@ -686,26 +622,15 @@ mod tests {
             let j = FourBar::joints(&links);
             let neg = |v: Vec2| scale(-1.0, v);
             let on_link: [&[(Vec2, Vec2)]; 3] = [
-                &[
-                    (j.crank_pivot, l.crank_pivot),
-                    (j.crank_pin, neg(l.crank_pin)),
-                ],
-                &[
-                    (j.crank_pin, l.crank_pin),
-                    (j.rocker_pin, neg(l.rocker_pin)),
-                ],
-                &[
-                    (j.rocker_pivot, l.rocker_pivot),
-                    (j.rocker_pin, l.rocker_pin),
-                ],
+                &[(j.crank_pivot, l.crank_pivot), (j.crank_pin, neg(l.crank_pin))],
+                &[(j.crank_pin, l.crank_pin), (j.rocker_pin, neg(l.rocker_pin))],
+                &[(j.rocker_pivot, l.rocker_pivot), (j.rocker_pin, l.rocker_pin)],
             ];
             for k in 0..3 {
                 let [fx, fy, mz, _] = balance(&links[k..=k], &masses[k..=k], GRAVITY);
                 let f = on_link[k].iter().fold([0.0; 2], |s, (_, f)| add(s, *f));
                 let torque = if k == 0 { l.torque } else { 0.0 };
-                let m = on_link[k]
-                    .iter()
-                    .fold(torque, |s, (p, f)| s + cross(*p, *f));
+                let m = on_link[k].iter().fold(torque, |s, (p, f)| s + cross(*p, *f));
                 let scale = 1.0 + fx.hypot(fy) + mz.abs();
                 worst = worst.max(((f[0] - fx).abs() + (f[1] - fy).abs() + (m - mz).abs()) / scale);
             }
@@ -723,20 +648,10 @@ mod tests {
             let l = fourbar_loads(&links, &masses, GRAVITY).unwrap();
             let size = 1.0 + l.crank_pin[0].hypot(l.crank_pin[1]);
             let close = |a: Load, b: Load| {
-                let gap = (a.force[0] - b.force[0]).abs()
-                    + (a.force[1] - b.force[1]).abs()
-                    + (a.moment - b.moment).abs();
+                let gap = (a.force[0] - b.force[0]).abs() + (a.force[1] - b.force[1]).abs() + (a.moment - b.moment).abs();
                 assert!(gap < 1e-12 * size, "{a:?} vs {b:?}");
             };
-            let end = |k: usize| {
-                section_load(
-                    &links[k],
-                    &masses[k],
-                    GRAVITY,
-                    l.start_load(k),
-                    links[k].length,
-                )
-            };
+            let end = |k: usize| section_load(&links[k], &masses[k], GRAVITY, l.start_load(k), links[k].length);
             // Past the last section there is only the pin (and the coupler's bearing mass):
             // the pin force, and no moment at a frictionless pin.
             close(
@@ -751,10 +666,7 @@ mod tests {
             close(
                 end(1),
                 Load {
-                    force: sub(
-                        scale(-1.0, l.rocker_pin),
-                        scale(bearing, sub(b_acc, GRAVITY)),
-                    ),
+                    force: sub(scale(-1.0, l.rocker_pin), scale(bearing, sub(b_acc, GRAVITY))),
                     moment: 0.0,
                 },
             );
@@ -771,10 +683,7 @@ mod tests {
             close(
                 root,
                 Load {
-                    force: sub(
-                        scale(masses[1].start_mass, sub(a_acc, GRAVITY)),
-                        l.crank_pin,
-                    ),
+                    force: sub(scale(masses[1].start_mass, sub(a_acc, GRAVITY)), l.crank_pin),
                     moment: 0.0,
                 },
             );
@@ -790,19 +699,14 @@ mod tests {
         let [link] = hub.solve(CrankState::default()).unwrap();
         let mass = LinkMass::uniform(mu);
         let loads = driven_link_loads(&hub, &link, &mass, [0.0, -10.0]);
-        assert!(
-            (loads.root.force[1] - mu * 10.0 * len).abs() < 1e-12 && loads.root.force[0] == 0.0
-        );
+        assert!((loads.root.force[1] - mu * 10.0 * len).abs() < 1e-12 && loads.root.force[0] == 0.0);
         assert!((loads.root.moment - mu * 10.0 * len * len / 2.0).abs() < 1e-12);
         assert_eq!(loads.torque, loads.root.moment);
         for xi in [0.0, 0.5, 1.5, 3.0] {
             let s = section_load(&link, &mass, [0.0, -10.0], loads.root, xi);
             let outer = mu * 10.0 * (len - xi);
             assert!((s.force[1] + outer).abs() < 1e-12, "{xi}: {s:?}");
-            assert!(
-                (s.moment + outer * (len - xi) / 2.0).abs() < 1e-12,
-                "{xi}: {s:?}"
-            );
+            assert!((s.moment + outer * (len - xi) / 2.0).abs() < 1e-12, "{xi}: {s:?}");
             let (axial, shear) = s.axial_shear(&link);
             assert!(axial.abs() < 1e-12 && (shear + outer).abs() < 1e-12);
         }
@@ -821,10 +725,7 @@ mod tests {
         let loads = driven_link_loads(&hub, &link, &mass, [0.0, 0.0]);
         let (m, xg) = (mu * len, r + len / 2.0);
         let e = link.direction();
-        let expected = add(
-            scale(m * crank.alpha * xg, perp(e)),
-            scale(-m * crank.omega.powi(2) * xg, e),
-        );
+        let expected = add(scale(m * crank.alpha * xg, perp(e)), scale(-m * crank.omega.powi(2) * xg, e));
         assert!((loads.root.force[0] - expected[0]).abs() < 1e-12 * m * 16.0 * xg);
         assert!((loads.root.force[1] - expected[1]).abs() < 1e-12 * m * 16.0 * xg);
         let j_axis = mu * ((r + len).powi(3) - r.powi(3)) / 3.0;
@@ -851,10 +752,7 @@ mod tests {
             Branch::Open,
         )
         .unwrap();
-        let masses = [
-            LinkMass::uniform(1.5),
-            LinkMass::uniform(0.8).with_node_masses(0.05, 0.02),
-        ];
+        let masses = [LinkMass::uniform(1.5), LinkMass::uniform(0.8).with_node_masses(0.05, 0.02)];
         let slider = 0.4;
         let u = [mech.ground().angle.cos(), mech.ground().angle.sin()];
         let mut worst = [0.0f64; 2];
@@ -879,10 +777,7 @@ mod tests {
             worst[0] / peak[0],
             worst[1] / peak[1]
         );
-        assert!(
-            worst[0] < 1e-12 * peak[0] && worst[1] < 1e-12 * peak[1],
-            "{worst:?} {peak:?}"
-        );
+        assert!(worst[0] < 1e-12 * peak[0] && worst[1] < 1e-12 * peak[1], "{worst:?} {peak:?}");
     }
 
     #[test]
@@ -894,11 +789,7 @@ mod tests {
             length,
             ..LinkState::default()
         };
-        let links = [
-            link(PI / 2.0, [0.0, 0.0], 3.0),
-            link(0.0, [0.0, 3.0], 2.0),
-            link(0.0, [2.0, 3.0], 3.0),
-        ];
+        let links = [link(PI / 2.0, [0.0, 0.0], 3.0), link(0.0, [0.0, 3.0], 2.0), link(0.0, [2.0, 3.0], 3.0)];
         let err = fourbar_loads(&links, &[LinkMass::uniform(1.0); 3], GRAVITY).unwrap_err();
         assert!(
             matches!(err, InverseDynamicsError::Singular { crank_angle_deg, sin_mu } if crank_angle_deg == 90.0 && sin_mu == 0.0),
@@ -916,20 +807,8 @@ mod tests {
             Branch::Open,
         )
         .unwrap();
-        let err = fourbar_force_table(
-            &fb,
-            &[LinkMass::uniform(1.0); 3],
-            GRAVITY,
-            [CrankState::new(PI, 1.0, 0.0)],
-        )
-        .unwrap_err();
-        assert!(
-            matches!(
-                err,
-                InverseDynamicsError::Kinematics(KinematicsError::Unreachable { .. })
-            ),
-            "{err}"
-        );
+        let err = fourbar_force_table(&fb, &[LinkMass::uniform(1.0); 3], GRAVITY, [CrankState::new(PI, 1.0, 0.0)]).unwrap_err();
+        assert!(matches!(err, InverseDynamicsError::Kinematics(KinematicsError::Unreachable { .. })), "{err}");
     }
 
     #[test]
@@ -942,9 +821,7 @@ mod tests {
         let text = String::from_utf8(out).unwrap();
         let mut lines = text.lines();
         assert_eq!(lines.next(), Some(FORCES_CSV_HEADER));
-        let body: Vec<Vec<f64>> = lines
-            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-            .collect();
+        let body: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
         assert_eq!(body.len(), 36);
         for (row, fields) in rows.iter().zip(&body) {
             assert_eq!(fields.len(), 10);
@@ -982,20 +859,11 @@ mod tests {
         let peak = |f: &dyn Fn(&ForceRow) -> f64| {
             rows.iter()
                 .map(|r| (wrapped(r), f(r)))
-                .fold(
-                    (0.0, f64::NEG_INFINITY),
-                    |b, x| if x.1 > b.1 { x } else { b },
-                )
+                .fold((0.0, f64::NEG_INFINITY), |b, x| if x.1 > b.1 { x } else { b })
         };
         let centre = |r: &ForceRow, k: usize| {
             let links = fb.solve(r.crank).unwrap();
-            section_load(
-                &links[k],
-                &masses[k],
-                GRAVITY,
-                r.loads.start_load(k),
-                links[k].length / 2.0,
-            )
+            section_load(&links[k], &masses[k], GRAVITY, r.loads.start_load(k), links[k].length / 2.0)
         };
         let (_, torque) = peak(&|r| r.loads.torque.abs());
         let (pin_angle, pin) = peak(&|r| norm(r.loads.crank_pin).max(norm(r.loads.rocker_pin)));

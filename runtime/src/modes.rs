@@ -27,10 +27,10 @@ use std::fmt::Write as _;
 use nalgebra::{DMatrix, DVector};
 
 use crate::assembly::{with_kernels, Kind, Model};
+use crate::chart::{Chart, Series, Stroke};
 use crate::integrators::{Dynamics, LinearSystem, State};
 use crate::kinematics::AnyDrive;
 use crate::outputs::AtomicDir;
-use crate::chart::{Chart, Series, Stroke};
 use crate::scene::Scene;
 use crate::simulate::{RunError, System};
 
@@ -101,7 +101,10 @@ pub fn generalized_eigen(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<Eigen, Mo
         v *= v[big].signum() / norm;
         out.set_column(j, &v);
     }
-    Ok(Eigen { values: order.iter().map(|&i| values[i]).collect(), vectors: out })
+    Ok(Eigen {
+        values: order.iter().map(|&i| values[i]).collect(),
+        vectors: out,
+    })
 }
 
 /// For A symmetric positive definite and B symmetric: the eigenpairs (μ, φ) of B φ = μ A φ,
@@ -218,7 +221,10 @@ impl Analyser {
         let n = sys.dofs();
         let mut dummy = State::new(t, DVector::zeros(n), DVector::zeros(n));
         sys.prepare_step(t, &mut dummy)?;
-        sys.evaluate(t, &mut self.ls).map_err(|e| ModesError::Model { crank_deg, message: e.to_string() })?;
+        sys.evaluate(t, &mut self.ls).map_err(|e| ModesError::Model {
+            crank_deg,
+            message: e.to_string(),
+        })?;
         generalized_eigen(&self.ls.stiffness, &self.ls.mass)
     }
 
@@ -245,7 +251,13 @@ impl Analyser {
         }
         let mut frequencies_hz = eig.frequencies_hz();
         frequencies_hz.truncate(count);
-        Ok(ModeSample { crank_deg, variant, frequencies_hz, link_energy, shapes })
+        Ok(ModeSample {
+            crank_deg,
+            variant,
+            frequencies_hz,
+            link_energy,
+            shapes,
+        })
     }
 }
 
@@ -282,13 +294,21 @@ pub fn modes(scene: &Scene, step_deg: f64, count: usize) -> Result<ModesResult, 
             samples.push(an.sample(crank_deg, variant, count)?);
         }
     }
-    Ok(ModesResult { samples, labels: an.model().labels.clone(), links: link_estimates(an.model()), reduced_dofs: an.reduced_dofs() })
+    Ok(ModesResult {
+        samples,
+        labels: an.model().labels.clone(),
+        links: link_estimates(an.model()),
+        reduced_dofs: an.reduced_dofs(),
+    })
 }
 
 /// `modes.csv`: one row per crank angle, variant and mode.
 pub fn modes_csv(r: &ModesResult) -> String {
     let names: Vec<&str> = r.links.iter().map(|l| l.name).collect();
-    let mut out = format!("crank_deg,variant,mode,frequency_hz,dominant_link,{}\n", names.iter().map(|n| format!("ke_share_{n}")).collect::<Vec<_>>().join(","));
+    let mut out = format!(
+        "crank_deg,variant,mode,frequency_hz,dominant_link,{}\n",
+        names.iter().map(|n| format!("ke_share_{n}")).collect::<Vec<_>>().join(",")
+    );
     for s in &r.samples {
         for (j, f) in s.frequencies_hz.iter().enumerate() {
             let shares = &s.link_energy[j];
@@ -316,7 +336,14 @@ pub fn shapes_csv(r: &ModesResult) -> String {
     let mut out = format!("crank_deg,variant,mode,{}\n", r.labels.join(","));
     for s in &r.samples {
         for (j, shape) in s.shapes.iter().enumerate() {
-            let _ = writeln!(out, "{},{},{},{}", s.crank_deg, s.variant.name(), j + 1, shape.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(","));
+            let _ = writeln!(
+                out,
+                "{},{},{},{}",
+                s.crank_deg,
+                s.variant.name(),
+                j + 1,
+                shape.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(",")
+            );
         }
     }
     out
@@ -329,7 +356,9 @@ pub fn ranges(r: &ModesResult, variant: Variant) -> Vec<(f64, f64, &'static str)
     (0..count)
         .map(|j| {
             let of = r.samples.iter().filter(|s| s.variant == variant);
-            let (lo, hi) = of.clone().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| (lo.min(s.frequencies_hz[j]), hi.max(s.frequencies_hz[j])));
+            let (lo, hi) = of.clone().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
+                (lo.min(s.frequencies_hz[j]), hi.max(s.frequencies_hz[j]))
+            });
             let mut votes = vec![0usize; r.links.len()];
             for s in of {
                 votes[dominant(&s.link_energy[j])] += 1;
@@ -345,13 +374,22 @@ pub fn thesis_frequencies() -> Vec<(String, Option<f64>, Option<f64>)> {
     let nf = &tables["natural_frequencies"];
     ["input", "coupler", "output"]
         .iter()
-        .map(|&n| (n.to_string(), nf["lateral_calculated"].get(n).and_then(|v| v.as_float()), nf["lateral_measured"].get(n).and_then(|v| v.as_float())))
+        .map(|&n| {
+            (
+                n.to_string(),
+                nf["lateral_calculated"].get(n).and_then(|v| v.as_float()),
+                nf["lateral_measured"].get(n).and_then(|v| v.as_float()),
+            )
+        })
         .collect()
 }
 
 /// `summary.md`: frequency ranges beside the single-link estimates and the thesis.
 pub fn summary_md(r: &ModesResult, scene_file: &str, scene: &Scene) -> String {
-    let mut md = format!("# Natural frequencies: {}\n\nScene `{scene_file}` ({} independent DOFs). ", scene.title, r.reduced_dofs);
+    let mut md = format!(
+        "# Natural frequencies: {}\n\nScene `{scene_file}` ({} independent DOFs). ",
+        scene.title, r.reduced_dofs
+    );
     md.push_str(
         "Undamped, non-gyroscopic eigenproblem of the reduced M and K at each crank angle; \
          *elastic*: elastic K only, *dynamic*: symmetric part of the whole K_D at the scene's speed.\n\n\
@@ -377,12 +415,31 @@ pub fn modes_svg(r: &ModesResult, title: &str) -> String {
     let mut series = Vec::new();
     for variant in Variant::BOTH {
         for j in 0..count {
-            let points = r.samples.iter().filter(|s| s.variant == variant).map(|s| (s.crank_deg, s.frequencies_hz[j])).collect();
+            let points = r
+                .samples
+                .iter()
+                .filter(|s| s.variant == variant)
+                .map(|s| (s.crank_deg, s.frequencies_hz[j]))
+                .collect();
             let stroke = if variant == Variant::Dynamic { Stroke::Solid } else { Stroke::Dashed };
-            series.push(Series { name: format!("mode {} ({})", j + 1, variant.name()), points, stroke, color: j });
+            series.push(Series {
+                name: format!("mode {} ({})", j + 1, variant.name()),
+                points,
+                stroke,
+                color: j,
+            });
         }
     }
-    Chart { title: title.to_string(), x_label: "crank angle (deg)".into(), y_label: "natural frequency (Hz)".into(), log_x: false, log_y: true, x_range: Some((0.0, 360.0)), series }.svg()
+    Chart {
+        title: title.to_string(),
+        x_label: "crank angle (deg)".into(),
+        y_label: "natural frequency (Hz)".into(),
+        log_x: false,
+        log_y: true,
+        x_range: Some((0.0, 360.0)),
+        series,
+    }
+    .svg()
 }
 
 /// Writes `modes.csv`, `shapes.csv`, `modes.svg` and `summary.md` into `dir`, atomically.

@@ -31,7 +31,11 @@ impl AtomicDir {
         let temp = parent.join(format!(".{}.partial-{}", name.to_string_lossy(), std::process::id()));
         let _ = std::fs::remove_dir_all(&temp);
         std::fs::create_dir(&temp).map_err(|e| format!("{}: cannot create: {e}", temp.display()))?;
-        Ok(AtomicDir { target: target.to_path_buf(), temp, done: false })
+        Ok(AtomicDir {
+            target: target.to_path_buf(),
+            temp,
+            done: false,
+        })
     }
 
     pub fn write(&self, name: &str, contents: &[u8]) -> Result<(), String> {
@@ -90,7 +94,16 @@ pub fn joints_csv(sys: &System, result: &RunResult) -> String {
     let mut out = String::from("crank_deg,joint,rigid_x_m,rigid_y_m,deformed_x_m,deformed_y_m\n");
     for s in sorted(result) {
         for ((name, _), (rigid, d)) in sys.model.joints.iter().zip(&s.joints) {
-            let _ = writeln!(out, "{},{},{},{},{},{}", round(s.crank_deg, 6), name, rigid[0], rigid[1], rigid[0] + d[0], rigid[1] + d[1]);
+            let _ = writeln!(
+                out,
+                "{},{},{},{},{},{}",
+                round(s.crank_deg, 6),
+                name,
+                rigid[0],
+                rigid[1],
+                rigid[0] + d[0],
+                rigid[1] + d[1]
+            );
         }
     }
     out
@@ -146,19 +159,56 @@ pub fn svg_plot(title: &str, ylabel: &str, points: &[(f64, f64)]) -> String {
     );
     for k in 0..=8 {
         let x = 45.0 * k as f64;
-        let _ = writeln!(s, "<line x1=\"{0:.1}\" y1=\"{1:.1}\" x2=\"{0:.1}\" y2=\"{2:.1}\" stroke=\"#ddd\"/><text x=\"{0:.1}\" y=\"{3:.1}\" text-anchor=\"middle\">{4}</text>", px(x), mt, h - mb, h - mb + 16.0, x);
+        let _ = writeln!(
+            s,
+            "<line x1=\"{0:.1}\" y1=\"{1:.1}\" x2=\"{0:.1}\" y2=\"{2:.1}\" stroke=\"#ddd\"/><text x=\"{0:.1}\" y=\"{3:.1}\" text-anchor=\"middle\">{4}</text>",
+            px(x),
+            mt,
+            h - mb,
+            h - mb + 16.0,
+            x
+        );
     }
     for k in 0..=6 {
         let y = ylo + (yhi - ylo) * k as f64 / 6.0;
-        let _ = writeln!(s, "<line x1=\"{0:.1}\" y1=\"{1:.1}\" x2=\"{2:.1}\" y2=\"{1:.1}\" stroke=\"#ddd\"/><text x=\"{3:.1}\" y=\"{4:.1}\" text-anchor=\"end\">{5:.1}</text>", ml, py(y), w - mr, ml - 6.0, py(y) + 4.0, y);
+        let _ = writeln!(
+            s,
+            "<line x1=\"{0:.1}\" y1=\"{1:.1}\" x2=\"{2:.1}\" y2=\"{1:.1}\" stroke=\"#ddd\"/><text x=\"{3:.1}\" y=\"{4:.1}\" text-anchor=\"end\">{5:.1}</text>",
+            ml,
+            py(y),
+            w - mr,
+            ml - 6.0,
+            py(y) + 4.0,
+            y
+        );
     }
     if ylo < 0.0 && yhi > 0.0 {
-        let _ = writeln!(s, "<line x1=\"{0:.1}\" y1=\"{1:.1}\" x2=\"{2:.1}\" y2=\"{1:.1}\" stroke=\"#888\"/>", ml, py(0.0), w - mr);
+        let _ = writeln!(
+            s,
+            "<line x1=\"{0:.1}\" y1=\"{1:.1}\" x2=\"{2:.1}\" y2=\"{1:.1}\" stroke=\"#888\"/>",
+            ml,
+            py(0.0),
+            w - mr
+        );
     }
-    let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">crank angle (deg)</text>", (ml + w - mr) / 2.0, h - 12.0);
-    let _ = writeln!(s, "<text transform=\"translate(16,{}) rotate(-90)\" text-anchor=\"middle\">{}</text>", (mt + h - mb) / 2.0, escape(ylabel));
+    let _ = writeln!(
+        s,
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">crank angle (deg)</text>",
+        (ml + w - mr) / 2.0,
+        h - 12.0
+    );
+    let _ = writeln!(
+        s,
+        "<text transform=\"translate(16,{}) rotate(-90)\" text-anchor=\"middle\">{}</text>",
+        (mt + h - mb) / 2.0,
+        escape(ylabel)
+    );
     let path: Vec<String> = points.iter().map(|(x, y)| format!("{:.2},{:.2}", px(*x), py(*y))).collect();
-    let _ = writeln!(s, "<polyline fill=\"none\" stroke=\"#1f5fbf\" stroke-width=\"1.5\" points=\"{}\"/>", path.join(" "));
+    let _ = writeln!(
+        s,
+        "<polyline fill=\"none\" stroke=\"#1f5fbf\" stroke-width=\"1.5\" points=\"{}\"/>",
+        path.join(" ")
+    );
     s.push_str("</svg>\n");
     s
 }
@@ -245,7 +295,11 @@ pub fn write_all(dir: &Path, sys: &System, result: &RunResult, info: &RunInfo) -
     out.write("lengths.csv", crate::report::lengths_csv(sys, result).as_bytes())?;
     for (j, link) in sys.model.links.iter().enumerate() {
         let pts: Vec<(f64, f64)> = sorted(result).iter().map(|s| (s.crank_deg, s.strains[j].0 * 1e6)).collect();
-        let svg = svg_plot(&format!("Bending strain at the centre of the {} link", link.name), "bending strain (microstrain)", &pts);
+        let svg = svg_plot(
+            &format!("Bending strain at the centre of the {} link", link.name),
+            "bending strain (microstrain)",
+            &pts,
+        );
         out.write(&format!("strain-{}.svg", link.name), svg.as_bytes())?;
     }
     if let Some(csv) = forces_csv(sys, info.scene)? {
@@ -263,9 +317,15 @@ pub fn write_all(dir: &Path, sys: &System, result: &RunResult, info: &RunInfo) -
 fn forces_csv(sys: &System, scene: &crate::scene::Scene) -> Result<Option<Vec<u8>>, String> {
     use crate::inverse_dynamics::{fourbar_force_table, write_forces_csv, LinkMass};
     use crate::kinematics::{AnyMechanism, Drive};
-    let AnyMechanism::FourBar(fourbar) = &sys.model.mechanism else { return Ok(None) };
+    let AnyMechanism::FourBar(fourbar) = &sys.model.mechanism else {
+        return Ok(None);
+    };
     let links = &sys.model.links;
-    let mut masses = [0, 1, 2].map(|j| LinkMass { per_length: links[j].mass_per_length, start_mass: 0.0, end_mass: 0.0 });
+    let mut masses = [0, 1, 2].map(|j| LinkMass {
+        per_length: links[j].mass_per_length,
+        start_mass: 0.0,
+        end_mass: 0.0,
+    });
     if scene.effects.lumped_masses {
         for lm in &sys.model.lumped {
             // Joint A starts the coupler and B ends it: the coupler carries both pins.

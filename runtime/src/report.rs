@@ -157,17 +157,25 @@ fn buckling_section(md: &mut String, sys: &System, result: &RunResult) {
          stiffness (`effects.geometric_stiffness`, {}) changes a link's bending stiffness by about this ratio.\n",
         if sys.terms.geometric_stiffness { "on in this run" } else { "off in this run" }
     );
-    let _ = writeln!(md, "| link | peak compression (N) | at (m) | crank (deg) | Euler load (N) | ratio |\n|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "| link | peak compression (N) | at (m) | crank (deg) | Euler load (N) | ratio |\n|---|---|---|---|---|---|"
+    );
     for b in rows {
-        let _ = writeln!(md, "| {} | {:.2} | {:.4} | {:.1} | {:.1} | {:.4} |", b.link, b.peak_compression_n, b.at_m, b.crank_deg, b.euler_load_n, b.ratio);
+        let _ = writeln!(
+            md,
+            "| {} | {:.2} | {:.4} | {:.1} | {:.1} | {:.4} |",
+            b.link, b.peak_compression_n, b.at_m, b.crank_deg, b.euler_load_n, b.ratio
+        );
     }
 }
 
 fn experiment_section(md: &mut String, t: &toml::Table, peaks: &[(&str, (f64, f64), (f64, f64))], rpm: f64) {
     let Some(rows) = table(t, "table_1") else { return };
-    let row = rows.iter().filter_map(|r| r.as_array()).find(|r| {
-        r.first().and_then(num).is_some_and(|s| (s - rpm).abs() < 0.5) && r.get(1).and_then(|v| v.as_str()) == Some("bending")
-    });
+    let row = rows
+        .iter()
+        .filter_map(|r| r.as_array())
+        .find(|r| r.first().and_then(num).is_some_and(|s| (s - rpm).abs() < 0.5) && r.get(1).and_then(|v| v.as_str()) == Some("bending"));
     let Some(r) = row else {
         let _ = writeln!(md, "\nThe thesis measured 95, 241 and 373 rpm only (Table I); no experiment at {rpm:.1} rpm.");
         return;
@@ -179,15 +187,26 @@ fn experiment_section(md: &mut String, t: &toml::Table, peaks: &[(&str, (f64, f6
     let _ = writeln!(md, "\n## Beside the experiment (thesis Table I, {rpm:.0} rpm, average peak bending strain)\n");
     let _ = writeln!(md, "Table I prints the negative peaks as magnitudes.\n");
     let _ = writeln!(md, "| link | peak | experiment | ked | ked / experiment |\n|---|---|---|---|---|");
-    for (link, sign, exp, ours) in [("output", "+", out_pos, o.0), ("output", "−", out_neg, -o.1), ("coupler", "+", cou_pos, c.0), ("coupler", "−", cou_neg, -c.1)] {
+    for (link, sign, exp, ours) in [
+        ("output", "+", out_pos, o.0),
+        ("output", "−", out_neg, -o.1),
+        ("coupler", "+", cou_pos, c.0),
+        ("coupler", "−", cou_neg, -c.1),
+    ] {
         let _ = writeln!(md, "| {link} | {sign} | {exp:.1} | {ours:.1} | {:.2} |", ours / exp);
     }
 }
 
 fn table_2_section(md: &mut String, t: &toml::Table, result: &RunResult) {
     let Some(rows) = table(t, "table_2") else { return };
-    let _ = writeln!(md, "\n## Beside the thesis' analysis (Table II, 373 rpm, bending strain at the link centres, microstrain)\n");
-    let _ = writeln!(md, "| crank (deg) | input: thesis | input: ked | coupler: thesis | coupler: ked | output: thesis | output: ked |\n|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "\n## Beside the thesis' analysis (Table II, 373 rpm, bending strain at the link centres, microstrain)\n"
+    );
+    let _ = writeln!(
+        md,
+        "| crank (deg) | input: thesis | input: ked | coupler: thesis | coupler: ked | output: thesis | output: ked |\n|---|---|---|---|---|---|---|"
+    );
     let mut thesis_peak = [0.0f64; 3];
     for r in rows.iter().filter_map(|r| r.as_array()) {
         let v: Vec<f64> = r.iter().filter_map(num).collect();
@@ -198,7 +217,11 @@ fn table_2_section(md: &mut String, t: &toml::Table, result: &RunResult) {
         for j in 0..3 {
             thesis_peak[j] = thesis_peak[j].max(v[j + 1].abs());
         }
-        let _ = writeln!(md, "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |", v[0], v[1], ours[0], v[2], ours[1], v[3], ours[2]);
+        let _ = writeln!(
+            md,
+            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+            v[0], v[1], ours[0], v[2], ours[1], v[3], ours[2]
+        );
     }
     let _ = writeln!(
         md,

@@ -16,9 +16,19 @@ pub enum SceneError {
     #[error("{file}: cannot read: {source}")]
     Read { file: String, source: std::io::Error },
     #[error("{file}:{line}:{column}: {message}")]
-    Syntax { file: String, line: usize, column: usize, message: String },
+    Syntax {
+        file: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
     #[error("{file}: {field} = {value}: {problem}")]
-    Invalid { file: String, field: String, value: String, problem: String },
+    Invalid {
+        file: String,
+        field: String,
+        value: String,
+        problem: String,
+    },
 }
 
 /// The most steps a revolution may take: the run keeps every step of the last two
@@ -266,7 +276,11 @@ pub struct ModelSpec {
 
 impl Default for ModelSpec {
     fn default() -> Self {
-        ModelSpec { element: quintic(), elements_per_link: 1, axial: Axial::default() }
+        ModelSpec {
+            element: quintic(),
+            elements_per_link: 1,
+            axial: Axial::default(),
+        }
     }
 }
 
@@ -425,7 +439,13 @@ fn atol() -> f64 {
 
 impl Default for IntegratorSpec {
     fn default() -> Self {
-        IntegratorSpec { method: newmark(), step_deg: step_deg(), rho_infinity: rho(), rtol: rtol(), atol: atol() }
+        IntegratorSpec {
+            method: newmark(),
+            step_deg: step_deg(),
+            rho_infinity: rho(),
+            rtol: rtol(),
+            atol: atol(),
+        }
     }
 }
 
@@ -456,7 +476,12 @@ fn max_revs() -> usize {
 
 impl Default for RunSpec {
     fn default() -> Self {
-        RunSpec { steady_tolerance: steady_tol(), max_revolutions: max_revs(), min_revolutions: 1, start: Start::default() }
+        RunSpec {
+            steady_tolerance: steady_tol(),
+            max_revolutions: max_revs(),
+            min_revolutions: 1,
+            start: Start::default(),
+        }
     }
 }
 
@@ -483,7 +508,9 @@ fn deflection_fraction() -> f64 {
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { deflection_fraction: deflection_fraction() }
+        Limits {
+            deflection_fraction: deflection_fraction(),
+        }
     }
 }
 
@@ -507,7 +534,12 @@ impl Scene {
                     (line, column)
                 })
                 .unwrap_or((0, 0));
-            SceneError::Syntax { file: file.to_string(), line, column, message: e.message().to_string() }
+            SceneError::Syntax {
+                file: file.to_string(),
+                line,
+                column,
+                message: e.message().to_string(),
+            }
         })?;
         scene.validate(file)?;
         Ok(scene)
@@ -537,8 +569,19 @@ impl Scene {
             }
         };
         match &self.mechanism {
-            MechanismSpec::Fourbar { ground, crank, coupler, rocker, .. } => {
-                let lengths = [("mechanism.ground", ground.0), ("mechanism.crank", crank.0), ("mechanism.coupler", coupler.0), ("mechanism.rocker", rocker.0)];
+            MechanismSpec::Fourbar {
+                ground,
+                crank,
+                coupler,
+                rocker,
+                ..
+            } => {
+                let lengths = [
+                    ("mechanism.ground", ground.0),
+                    ("mechanism.crank", crank.0),
+                    ("mechanism.coupler", coupler.0),
+                    ("mechanism.rocker", rocker.0),
+                ];
                 for (field, q) in lengths {
                     positive(field, q)?;
                 }
@@ -546,7 +589,14 @@ impl Scene {
                 // elimination without significant digits (a crank of 1e-200 m reads as zero).
                 let longest = lengths.iter().map(|l| l.1).fold(0.0, f64::max);
                 if let Some((field, q)) = lengths.iter().find(|l| l.1 < MIN_LENGTH_RATIO * longest) {
-                    return Err(bad(field, crate::short_number(*q), &format!("is less than {MIN_LENGTH_RATIO:e} of the longest link ({} m): the linkage is degenerate", crate::short_number(longest))));
+                    return Err(bad(
+                        field,
+                        crate::short_number(*q),
+                        &format!(
+                            "is less than {MIN_LENGTH_RATIO:e} of the longest link ({} m): the linkage is degenerate",
+                            crate::short_number(longest)
+                        ),
+                    ));
                 }
             }
             MechanismSpec::SliderCrank { crank, rod, offset, .. } => {
@@ -563,8 +613,14 @@ impl Scene {
         }
         match self.drive.mode {
             DriveMode::Compliant => {
-                let k = self.drive.stiffness.ok_or_else(|| bad("drive.stiffness", "missing".into(), "required with mode = \"compliant\""))?;
-                let j = self.drive.inertia.ok_or_else(|| bad("drive.inertia", "missing".into(), "required with mode = \"compliant\""))?;
+                let k = self
+                    .drive
+                    .stiffness
+                    .ok_or_else(|| bad("drive.stiffness", "missing".into(), "required with mode = \"compliant\""))?;
+                let j = self
+                    .drive
+                    .inertia
+                    .ok_or_else(|| bad("drive.inertia", "missing".into(), "required with mode = \"compliant\""))?;
                 positive("drive.stiffness", k.0)?;
                 if !(j.0.is_finite() && j.0 >= 0.0) {
                     return Err(bad("drive.inertia", crate::short_number(j.0), "must be finite and not negative"));
@@ -596,7 +652,11 @@ impl Scene {
         let names = self.link_names();
         for (name, link) in &self.links {
             if !names.contains(&name.as_str()) {
-                return Err(bad(&format!("links.{name}"), name.clone(), &format!("no such link (links: {})", names.join(", "))));
+                return Err(bad(
+                    &format!("links.{name}"),
+                    name.clone(),
+                    &format!("no such link (links: {})", names.join(", ")),
+                ));
             }
             if let Some(e) = &link.element {
                 check_element(&format!("links.{name}.element"), e, file)?;
@@ -617,7 +677,11 @@ impl Scene {
         for (i, lm) in self.lumped_masses.iter().enumerate() {
             let field = format!("lumped_masses[{i}]");
             if !joints.contains(&lm.joint.as_str()) {
-                return Err(bad(&format!("{field}.joint"), lm.joint.clone(), &format!("no such moving joint (joints: {})", joints.join(", "))));
+                return Err(bad(
+                    &format!("{field}.joint"),
+                    lm.joint.clone(),
+                    &format!("no such moving joint (joints: {})", joints.join(", ")),
+                ));
             }
             match (lm.mass, lm.weight) {
                 (Some(m), None) => positive(&format!("{field}.mass"), m.0)?,
@@ -638,35 +702,57 @@ impl Scene {
                 positive("effects.damping_band[0]", f1.0)?;
                 positive("effects.damping_band[1]", f2.0)?;
                 if self.effects.rayleigh_alpha != 0.0 || self.effects.rayleigh_beta != 0.0 {
-                    return Err(bad("effects.damping_ratio", crate::short_number(z), "give either damping_ratio and damping_band or rayleigh_alpha/beta, not both"));
+                    return Err(bad(
+                        "effects.damping_ratio",
+                        crate::short_number(z),
+                        "give either damping_ratio and damping_band or rayleigh_alpha/beta, not both",
+                    ));
                 }
             }
             (Some(z), None) => return Err(bad("effects.damping_band", "missing".into(), &format!("required with damping_ratio = {z}"))),
             (None, Some(_)) => return Err(bad("effects.damping_ratio", "missing".into(), "required with damping_band")),
         }
-        for (field, v) in [("effects.rayleigh_alpha", self.effects.rayleigh_alpha), ("effects.rayleigh_beta", self.effects.rayleigh_beta)] {
+        for (field, v) in [
+            ("effects.rayleigh_alpha", self.effects.rayleigh_alpha),
+            ("effects.rayleigh_beta", self.effects.rayleigh_beta),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(field, crate::short_number(v), "must be finite and not negative"));
             }
         }
         let methods = ["newmark", "generalized-alpha", "runge-kutta"];
         if !methods.contains(&self.integrator.method.as_str()) {
-            return Err(bad("integrator.method", self.integrator.method.clone(), &format!("unknown (known: {})", methods.join(", "))));
+            return Err(bad(
+                "integrator.method",
+                self.integrator.method.clone(),
+                &format!("unknown (known: {})", methods.join(", ")),
+            ));
         }
         positive("integrator.step_deg", self.integrator.step_deg)?;
         if self.integrator.step_deg > 360.0 {
-            return Err(bad("integrator.step_deg", crate::short_number(self.integrator.step_deg), "is larger than the run's unit, one revolution (360)"));
+            return Err(bad(
+                "integrator.step_deg",
+                crate::short_number(self.integrator.step_deg),
+                "is larger than the run's unit, one revolution (360)",
+            ));
         }
         // Every step of a revolution is kept (the outputs sample it): bound the storage.
         if 360.0 / self.integrator.step_deg > MAX_STEPS_PER_REVOLUTION as f64 {
             return Err(bad(
                 "integrator.step_deg",
                 crate::short_number(self.integrator.step_deg),
-                &format!("gives more than {MAX_STEPS_PER_REVOLUTION} steps per revolution (the smallest step is {} deg)", 360.0 / MAX_STEPS_PER_REVOLUTION as f64),
+                &format!(
+                    "gives more than {MAX_STEPS_PER_REVOLUTION} steps per revolution (the smallest step is {} deg)",
+                    360.0 / MAX_STEPS_PER_REVOLUTION as f64
+                ),
             ));
         }
         if !(0.0..=1.0).contains(&self.integrator.rho_infinity) {
-            return Err(bad("integrator.rho_infinity", crate::short_number(self.integrator.rho_infinity), "must be in [0, 1]"));
+            return Err(bad(
+                "integrator.rho_infinity",
+                crate::short_number(self.integrator.rho_infinity),
+                "must be in [0, 1]",
+            ));
         }
         positive("integrator.rtol", self.integrator.rtol)?;
         positive("integrator.atol", self.integrator.atol)?;
@@ -675,7 +761,11 @@ impl Scene {
             return Err(bad("run.max_revolutions", self.run.max_revolutions.to_string(), "must be 1 to 100000"));
         }
         if self.run.min_revolutions == 0 || self.run.min_revolutions > self.run.max_revolutions {
-            return Err(bad("run.min_revolutions", self.run.min_revolutions.to_string(), &format!("must be 1 to run.max_revolutions ({})", self.run.max_revolutions)));
+            return Err(bad(
+                "run.min_revolutions",
+                self.run.min_revolutions.to_string(),
+                &format!("must be 1 to run.max_revolutions ({})", self.run.max_revolutions),
+            ));
         }
         positive("limits.deflection_fraction", self.limits.deflection_fraction)?;
         Ok(())

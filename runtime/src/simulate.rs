@@ -8,7 +8,9 @@ use nalgebra::{DMatrix, DVector};
 use crate::assembly::{Assembled, Model, Terms};
 use crate::constraints::{Constraints, Reduction, REPIVOT_RATIO};
 use crate::integrators::{ConditionNumbers, Dynamics, Integrator, IntegratorError, LinearSystem, State, StepStats};
-use crate::kinematics::{AnyDrive, AnyMechanism, ConstantSpeed, SpinUp, CrankState, Drive, FourBar, FourBarLengths, Ground, DrivenLink, LinkState, Mechanism, Branch};
+use crate::kinematics::{
+    AnyDrive, AnyMechanism, Branch, ConstantSpeed, CrankState, Drive, DrivenLink, FourBar, FourBarLengths, Ground, LinkState, Mechanism, SpinUp,
+};
 use crate::scene::{Axial, BranchSpec, DriveProfile, MechanismSpec, Scene, Start};
 
 /// Why a run did not produce results.
@@ -19,14 +21,28 @@ pub enum RunError {
     #[error("kinematics: {0}")]
     Kinematics(#[from] crate::kinematics::KinematicsError),
     #[error("integration failed at crank angle {crank_deg:.2} deg (revolution {revolution}): {source}")]
-    Integration { crank_deg: f64, revolution: usize, source: IntegratorError },
+    Integration {
+        crank_deg: f64,
+        revolution: usize,
+        source: IntegratorError,
+    },
     #[error(
         "the assembled stiffness has a {kind} mode at crank angle {crank_deg:.1} deg (eigenvalue {eigenvalue:.3e}, \
          largest {largest:.3e}){hint}"
     )]
-    SingularStiffness { kind: &'static str, crank_deg: f64, eigenvalue: f64, largest: f64, hint: &'static str },
+    SingularStiffness {
+        kind: &'static str,
+        crank_deg: f64,
+        eigenvalue: f64,
+        largest: f64,
+        hint: &'static str,
+    },
     #[error("{}", cannot_turn(geometry, *from_deg, *to_deg))]
-    CannotTurn { geometry: crate::kinematics::Geometry, from_deg: f64, to_deg: f64 },
+    CannotTurn {
+        geometry: crate::kinematics::Geometry,
+        from_deg: f64,
+        to_deg: f64,
+    },
     #[error(
         "no periodic steady state after {revolutions} revolutions: the strains still change by {change:.3e} \
          (relative) between revolutions, tolerance {tolerance:.1e}; add damping or raise run.max_revolutions"
@@ -48,8 +64,19 @@ fn cannot_turn(geometry: &crate::kinematics::Geometry, from_deg: f64, to_deg: f6
 /// The mechanism of a scene.
 pub fn mechanism(scene: &Scene) -> Result<AnyMechanism, RunError> {
     Ok(match &scene.mechanism {
-        MechanismSpec::Fourbar { ground, crank, coupler, rocker, branch } => {
-            let lengths = FourBarLengths { ground: ground.0, crank: crank.0, coupler: coupler.0, rocker: rocker.0 };
+        MechanismSpec::Fourbar {
+            ground,
+            crank,
+            coupler,
+            rocker,
+            branch,
+        } => {
+            let lengths = FourBarLengths {
+                ground: ground.0,
+                crank: crank.0,
+                coupler: coupler.0,
+                rocker: rocker.0,
+            };
             let branch = match branch {
                 BranchSpec::Open => Branch::Open,
                 BranchSpec::Crossed => Branch::Crossed,
@@ -57,7 +84,11 @@ pub fn mechanism(scene: &Scene) -> Result<AnyMechanism, RunError> {
             AnyMechanism::FourBar(FourBar::new(Ground::default(), lengths, branch)?)
         }
         MechanismSpec::SliderCrank { crank, rod, offset, branch } => {
-            let lengths = crate::kinematics::SliderCrankLengths { crank: crank.0, rod: rod.0, offset: offset.0 };
+            let lengths = crate::kinematics::SliderCrankLengths {
+                crank: crank.0,
+                rod: rod.0,
+                offset: offset.0,
+            };
             let branch = match branch {
                 BranchSpec::Open => Branch::Open,
                 BranchSpec::Crossed => Branch::Crossed,
@@ -90,7 +121,8 @@ impl System {
             && (scene.effects.geometric_stiffness || scene.links.values().any(|l| l.geometric_stiffness == Some(true)))
         {
             return Err(RunError::Model(
-                "effects.geometric_stiffness: the axial force of the links is known for the four-bar and the driven link only, not yet for the slider-crank".into(),
+                "effects.geometric_stiffness: the axial force of the links is known for the four-bar and the driven link only, not yet for the slider-crank"
+                    .into(),
             ));
         }
         let fx = &scene.effects;
@@ -108,15 +140,32 @@ impl System {
         };
         let (start_angle, omega) = (scene.drive.start_angle.0, scene.drive.speed.0);
         let drive = match (scene.drive.profile, scene.drive.ramp_time) {
-            (DriveProfile::SpinUp, Some(t)) => AnyDrive::SpinUp(SpinUp { start_angle, omega, ramp_time: t.0 }),
+            (DriveProfile::SpinUp, Some(t)) => AnyDrive::SpinUp(SpinUp {
+                start_angle,
+                omega,
+                ramp_time: t.0,
+            }),
             _ => AnyDrive::ConstantSpeed(ConstantSpeed { start_angle, omega }),
         };
         let constraints = Constraints::new(&model, scene.model.axial == Axial::Rigid);
         let n = model.dofs;
         let states = model.mechanism.solve(drive.crank(0.0))?;
-        let reduction = if constraints.is_empty() { None } else { Some(Reduction::new(&constraints, n, &states).map_err(RunError::Model)?) };
+        let reduction = if constraints.is_empty() {
+            None
+        } else {
+            Some(Reduction::new(&constraints, n, &states).map_err(RunError::Model)?)
+        };
         let nr = reduction.as_ref().map_or(n, |r| r.independent.len());
-        Ok(System { assembled: Assembled::new(n), tmp: DMatrix::zeros(n, nr), model, terms, drive, constraints, reduction, repivots: 0 })
+        Ok(System {
+            assembled: Assembled::new(n),
+            tmp: DMatrix::zeros(n, nr),
+            model,
+            terms,
+            drive,
+            constraints,
+            reduction,
+            repivots: 0,
+        })
     }
 
     /// The rigid motion at time t.
@@ -256,7 +305,12 @@ pub struct ConditionReport {
 
 impl ConditionReport {
     fn add(report: &mut Option<ConditionReport>, c: ConditionNumbers, crank_deg: f64) {
-        let r = report.get_or_insert(ConditionReport { assembled: 0.0, equilibrated: 0.0, at_crank_deg: crank_deg, samples: 0 });
+        let r = report.get_or_insert(ConditionReport {
+            assembled: 0.0,
+            equilibrated: 0.0,
+            at_crank_deg: crank_deg,
+            samples: 0,
+        });
         r.samples += 1;
         r.assembled = r.assembled.max(c.assembled);
         if !(c.equilibrated <= r.equilibrated) {
@@ -313,7 +367,10 @@ fn check_stiffness_now(sys: &mut System, count: usize) -> Result<(), RunError> {
             let hint = if sys.model.drive_dof.is_some() && sys.model.drive_spring.is_none() {
                 ": the free drive leaves the mechanism's own rigid-body mode in the elastic system \
                  (zero stiffness, made negative by the centrifugal term); use drive.mode = \"rigid\" or \"compliant\""
-            } else if sys.states(t).is_ok_and(|(_, states)| crate::checks::spin_at(sys, &states).iter().any(|s| s.ratio >= 0.5)) {
+            } else if sys
+                .states(t)
+                .is_ok_and(|(_, states)| crate::checks::spin_at(sys, &states).iter().any(|s| s.ratio >= 0.5))
+            {
                 ": a link spins near or above its first bending frequency, where the centrifugal softening \
                  -θ̇²M exceeds the bending stiffness; without geometric stiffening the linear \
                  formulation diverges there (Kane, Ryan & Banerjee 1987): set effects.geometric_stiffness = true"
@@ -321,29 +378,40 @@ fn check_stiffness_now(sys: &mut System, count: usize) -> Result<(), RunError> {
                 ""
             };
             let kind = if lo < -1e-9 * hi { "negative" } else { "zero" };
-            return Err(RunError::SingularStiffness { kind, crank_deg, eigenvalue: lo, largest: hi, hint });
+            return Err(RunError::SingularStiffness {
+                kind,
+                crank_deg,
+                eigenvalue: lo,
+                largest: hi,
+                hint,
+            });
         }
     }
     Ok(())
 }
 
 /// Integrates revolution by revolution until the midspan strains repeat.
-pub fn run(
-    scene: &Scene,
-    sys: &mut System,
-    integrator: &mut dyn Integrator,
-    mut progress: impl FnMut(usize, f64),
-) -> Result<RunResult, RunError> {
+pub fn run(scene: &Scene, sys: &mut System, integrator: &mut dyn Integrator, mut progress: impl FnMut(usize, f64)) -> Result<RunResult, RunError> {
     let steps_per_rev = (360.0 / scene.integrator.step_deg).round().max(1.0) as usize;
     let omega = sys.drive.speed();
     let dt = TAU / omega.abs() / steps_per_rev as f64;
     let n = sys.dofs();
-    let mut state = State { t: 0.0, x: DVector::zeros(n), v: DVector::zeros(n), a: DVector::zeros(n) };
+    let mut state = State {
+        t: 0.0,
+        x: DVector::zeros(n),
+        v: DVector::zeros(n),
+        a: DVector::zeros(n),
+    };
     sys.prepare_step(0.0, &mut state)?;
     if scene.run.start == Start::QuasiStatic {
         let mut ls = LinearSystem::zeros(n);
         sys.evaluate(0.0, &mut ls).map_err(|e| RunError::Model(e.to_string()))?;
-        state.x = ls.stiffness.clone().lu().solve(&ls.force).ok_or_else(|| RunError::Model("the stiffness is singular at the start".into()))?;
+        state.x = ls
+            .stiffness
+            .clone()
+            .lu()
+            .solve(&ls.force)
+            .ok_or_else(|| RunError::Model("the stiffness is singular at the start".into()))?;
     }
     let fail = |sys: &System, t: f64, revolution: usize, source: IntegratorError| RunError::Integration {
         crank_deg: sys.drive.crank(t).angle.to_degrees().rem_euclid(360.0),
@@ -405,7 +473,11 @@ pub fn run(
         }
         previous = Some(samples);
     }
-    Err(RunError::NotSteady { revolutions: scene.run.max_revolutions, change, tolerance: scene.run.steady_tolerance })
+    Err(RunError::NotSteady {
+        revolutions: scene.run.max_revolutions,
+        change,
+        tolerance: scene.run.steady_tolerance,
+    })
 }
 
 /// Largest change of any midspan strain between two revolutions, relative to the largest
@@ -485,7 +557,11 @@ pub fn integrator(spec: &crate::scene::IntegratorSpec, n: usize) -> Box<dyn Inte
         "runge-kutta" => Box::new(RungeKutta::new(
             n,
             &crate::integrators::VERNER_65,
-            RungeKuttaOptions { rtol: spec.rtol, atol: spec.atol, ..RungeKuttaOptions::default() },
+            RungeKuttaOptions {
+                rtol: spec.rtol,
+                atol: spec.atol,
+                ..RungeKuttaOptions::default()
+            },
         )),
         _ => Box::new(Newmark::average_acceleration(n)),
     }

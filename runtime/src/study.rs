@@ -34,10 +34,10 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use crate::assembly::Kind;
+use crate::chart::{Chart, Series, Stroke};
 use crate::integrators::{Dynamics, GeneralizedAlpha, Integrator, IntegratorError, Newmark, RungeKutta, RungeKuttaOptions, State, StepStats, VERNER_65};
 use crate::modes::{Analyser, Variant};
 use crate::outputs::AtomicDir;
-use crate::chart::{Chart, Series, Stroke};
 use crate::scene::{Axial, Scene};
 use crate::simulate::{run, System};
 
@@ -58,10 +58,17 @@ pub const RK_OUTPUT_DEG: f64 = 0.16;
 /// How one setting integrates in time.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Method {
-    Newmark { step_deg: f64 },
-    GeneralizedAlpha { step_deg: f64, rho_infinity: f64 },
+    Newmark {
+        step_deg: f64,
+    },
+    GeneralizedAlpha {
+        step_deg: f64,
+        rho_infinity: f64,
+    },
     /// Verner 6(5), rtol as given and atol = 1e-4 · rtol.
-    RungeKutta { rtol: f64 },
+    RungeKutta {
+        rtol: f64,
+    },
 }
 
 impl Method {
@@ -94,8 +101,17 @@ impl Method {
             Method::Newmark { .. } => Box::new(Newmark::average_acceleration(n)),
             Method::GeneralizedAlpha { rho_infinity, .. } => Box::new(GeneralizedAlpha::new(n, rho_infinity)),
             Method::RungeKutta { rtol } => {
-                let options = RungeKuttaOptions { rtol, atol: 1e-4 * rtol, max_steps: 1000, ..RungeKuttaOptions::default() };
-                Box::new(Budgeted { inner: Box::new(RungeKutta::new(n, &VERNER_65, options)), calls: 0, steps: 0 })
+                let options = RungeKuttaOptions {
+                    rtol,
+                    atol: 1e-4 * rtol,
+                    max_steps: 1000,
+                    ..RungeKuttaOptions::default()
+                };
+                Box::new(Budgeted {
+                    inner: Box::new(RungeKutta::new(n, &VERNER_65, options)),
+                    calls: 0,
+                    steps: 0,
+                })
             }
         }
     }
@@ -122,7 +138,10 @@ impl Integrator for Budgeted {
         self.calls += 1;
         self.steps += s.accepted + s.rejected;
         if self.steps > RK_STEPS_PER_OUTPUT * (self.calls + 20) {
-            return Err(IntegratorError::TooManySteps { time: state.t, steps: self.steps });
+            return Err(IntegratorError::TooManySteps {
+                time: state.t,
+                steps: self.steps,
+            });
         }
         Ok(s)
     }
@@ -174,7 +193,14 @@ impl Plan {
                 axial: vec![Axial::Flexible, Axial::Rigid],
                 // The Runge–Kutta runs alone would take longer than the whole quick study
                 // may (about 8 model evaluations per step); the full sweep has them.
-                methods: vec![Method::Newmark { step_deg: 0.48 }, Method::Newmark { step_deg: 0.16 }, Method::GeneralizedAlpha { step_deg: 0.48, rho_infinity: 0.9 }],
+                methods: vec![
+                    Method::Newmark { step_deg: 0.48 },
+                    Method::Newmark { step_deg: 0.16 },
+                    Method::GeneralizedAlpha {
+                        step_deg: 0.48,
+                        rho_infinity: 0.9,
+                    },
+                ],
                 reference_kind: Kind::Septic,
                 reference_elements: 2,
                 reference_step_deg: 0.08,
@@ -182,7 +208,10 @@ impl Plan {
             }
         } else {
             let mut methods: Vec<Method> = [0.48, 0.16, 0.08].iter().map(|&step_deg| Method::Newmark { step_deg }).collect();
-            methods.push(Method::GeneralizedAlpha { step_deg: 0.16, rho_infinity: 0.9 });
+            methods.push(Method::GeneralizedAlpha {
+                step_deg: 0.16,
+                rho_infinity: 0.9,
+            });
             methods.extend([1e-5, 1e-8].iter().map(|&rtol| Method::RungeKutta { rtol }));
             Plan {
                 kinds: vec![Kind::Cubic, Kind::Quintic, Kind::Septic],
@@ -326,7 +355,12 @@ pub fn strain_errors(run: &Run, reference: &Run, links: &[usize]) -> Result<Vec<
         .iter()
         .map(|&j| {
             let peak = reference.strains.iter().map(|s| s[j].abs()).fold(0.0, f64::max);
-            let diff = run.strains.iter().enumerate().map(|(i, s)| (s[j] - reference.strains[i * stride][j]).abs()).fold(0.0, f64::max);
+            let diff = run
+                .strains
+                .iter()
+                .enumerate()
+                .map(|(i, s)| (s[j] - reference.strains[i * stride][j]).abs())
+                .fold(0.0, f64::max);
             diff / peak
         })
         .collect())
@@ -353,22 +387,33 @@ fn median(v: &[f64]) -> f64 {
 fn stability_note(base: &Scene, d: &Discretisation) -> String {
     let scene = setting_scene(base, d, &Method::RungeKutta { rtol: 1e-6 });
     let Ok(mut an) = Analyser::new(&scene) else { return String::new() };
-    let Ok(f) = an.frequencies(0.0, Variant::Dynamic, usize::MAX) else { return String::new() };
+    let Ok(f) = an.frequencies(0.0, Variant::Dynamic, usize::MAX) else {
+        return String::new();
+    };
     let f_max = f.last().copied().unwrap_or(0.0);
     let output_dt = RK_OUTPUT_DEG.to_radians() / scene.drive.speed.0.abs();
     let needed = output_dt * std::f64::consts::TAU * f_max / 3.3;
-    let verdict = if needed > RK_STEPS_PER_OUTPUT as f64 { "stiff" } else { "not stiff: the tolerance needs the steps" };
+    let verdict = if needed > RK_STEPS_PER_OUTPUT as f64 {
+        "stiff"
+    } else {
+        "not stiff: the tolerance needs the steps"
+    };
     format!("highest natural frequency {f_max:.0} Hz: stability alone needs {needed:.1} steps per output step ({verdict})")
 }
 
 /// The first [`FREQUENCIES`] frequencies every 10° of crank angle.
 fn frequency_table(scene: &Scene) -> Result<Vec<Vec<f64>>, String> {
     let mut an = Analyser::new(scene).map_err(|e| e.to_string())?;
-    (0..36).map(|i| an.frequencies(10.0 * i as f64, Variant::Dynamic, FREQUENCIES).map_err(|e| e.to_string())).collect()
+    (0..36)
+        .map(|i| an.frequencies(10.0 * i as f64, Variant::Dynamic, FREQUENCIES).map_err(|e| e.to_string()))
+        .collect()
 }
 
 fn frequency_error(a: &[Vec<f64>], reference: &[Vec<f64>]) -> f64 {
-    a.iter().zip(reference).flat_map(|(x, r)| x.iter().zip(r).map(|(x, r)| ((x - r) / r).abs())).fold(0.0, f64::max)
+    a.iter()
+        .zip(reference)
+        .flat_map(|(x, r)| x.iter().zip(r).map(|(x, r)| ((x - r) / r).abs()))
+        .fold(0.0, f64::max)
 }
 
 /// A unit of work for the thread pool.
@@ -384,23 +429,37 @@ enum Job {
 pub fn study(base: &Scene, plan: Plan, threads: Option<usize>, progress: &indicatif::ProgressBar) -> Result<Study, String> {
     let started = Instant::now();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build().map_err(|e| e.to_string())?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| e.to_string())?;
     let threads = pool.current_num_threads();
     let step_ref = plan.reference_step_deg;
     let per_rev = |deg: f64| (360.0 / deg).round() as usize;
     for m in &plan.methods {
         let (n, nr) = (per_rev(m.output_deg()), per_rev(step_ref));
         if (360.0 / m.output_deg() - n as f64).abs() > 1e-9 || nr % n != 0 || nr / n < 2 {
-            return Err(format!("{}: {}° must divide 360° and be a multiple (at least 2) of the reference step {step_ref}°", m.name(), m.output_deg()));
+            return Err(format!(
+                "{}: {}° must divide 360° and be a multiple (at least 2) of the reference step {step_ref}°",
+                m.name(),
+                m.output_deg()
+            ));
         }
     }
     let discs = plan.discretisations();
-    let refs = [Discretisation { kind: plan.reference_kind, elements: plan.reference_elements, axial: Axial::Flexible }];
+    let refs = [Discretisation {
+        kind: plan.reference_kind,
+        elements: plan.reference_elements,
+        axial: Axial::Flexible,
+    }];
     let mut jobs: Vec<Job> = Vec::new();
     for r in &refs {
         jobs.push(Job::Reference(*r));
         jobs.push(Job::TimeCheck(*r));
-        jobs.push(Job::SpaceCheck(Discretisation { elements: (r.elements / 2).max(1), ..*r }));
+        jobs.push(Job::SpaceCheck(Discretisation {
+            elements: (r.elements / 2).max(1),
+            ..*r
+        }));
     }
     for rep in 0..plan.repeats {
         for d in &discs {
@@ -418,10 +477,13 @@ pub fn study(base: &Scene, plan: Plan, threads: Option<usize>, progress: &indica
     };
     let cost = |j: &Job| -> f64 {
         let (d, step) = match j {
-            Job::Point(d, m, _) => (d, match m {
-                Method::RungeKutta { .. } => RK_OUTPUT_DEG / 8.0,
-                _ => m.output_deg(),
-            }),
+            Job::Point(d, m, _) => (
+                d,
+                match m {
+                    Method::RungeKutta { .. } => RK_OUTPUT_DEG / 8.0,
+                    _ => m.output_deg(),
+                },
+            ),
             Job::Reference(d) | Job::SpaceCheck(d) => (d, step_ref),
             Job::TimeCheck(d) => (d, 2.0 * step_ref),
         };
@@ -456,24 +518,39 @@ pub fn study(base: &Scene, plan: Plan, threads: Option<usize>, progress: &indica
     let link_names: Vec<&'static str> = probe.model.links.iter().map(|l| l.name).collect();
     let flexible_links: Vec<usize> = (0..link_names.len()).filter(|&j| !probe.model.links[j].rigid).collect();
     for r in &refs {
-        let run = find(&|j| matches!(j, Job::Reference(d) if d == r)).map_err(|e| format!("reference {}: {e}", r.name()))?.remove(0);
-        let space_d = Discretisation { elements: (r.elements / 2).max(1), ..*r };
-        let space_check = find(&|j| matches!(j, Job::SpaceCheck(d) if *d == space_d)).and_then(|v| Ok((space_d, max(&strain_errors(&v[0], &run, &flexible_links)?))));
+        let run = find(&|j| matches!(j, Job::Reference(d) if d == r))
+            .map_err(|e| format!("reference {}: {e}", r.name()))?
+            .remove(0);
+        let space_d = Discretisation {
+            elements: (r.elements / 2).max(1),
+            ..*r
+        };
+        let space_check =
+            find(&|j| matches!(j, Job::SpaceCheck(d) if *d == space_d)).and_then(|v| Ok((space_d, max(&strain_errors(&v[0], &run, &flexible_links)?))));
         let time_check = find(&|j| matches!(j, Job::TimeCheck(d) if d == r)).and_then(|v| {
             // Twice the step: its samples are every other reference sample.
             Ok((2.0 * step_ref, max(&strain_errors(&v[0], &run, &flexible_links)?)))
         });
         let frequencies = freq_of(r)?;
         let frequency_check = frequency_error(&freq_of(&space_d)?, &frequencies);
-        references.push(Reference { discretisation: *r, step_deg: step_ref, run, space_check, time_check, frequency_check, frequencies });
+        references.push(Reference {
+            discretisation: *r,
+            step_deg: step_ref,
+            run,
+            space_check,
+            time_check,
+            frequency_check,
+            frequencies,
+        });
     }
     let mut points = Vec::new();
     let reference = &references[0];
     for d in &discs {
         let freqs = freq_of(d).map(|f| frequency_error(&f, &reference.frequencies));
         for m in &plan.methods {
-            let runs: Result<Vec<Run>, String> =
-                (0..plan.repeats).map(|rep| find(&|j| matches!(j, Job::Point(dd, mm, r) if dd == d && mm == m && *r == rep)).map(|mut v| v.remove(0))).collect();
+            let runs: Result<Vec<Run>, String> = (0..plan.repeats)
+                .map(|rep| find(&|j| matches!(j, Job::Point(dd, mm, r) if dd == d && mm == m && *r == rep)).map(|mut v| v.remove(0)))
+                .collect();
             let runs = runs.and_then(|runs| {
                 // The runs are deterministic: the same strains to the bit, whatever the load.
                 if runs.iter().any(|r| r.strains != runs[0].strains) {
@@ -500,10 +577,23 @@ pub fn study(base: &Scene, plan: Plan, threads: Option<usize>, progress: &indica
                     frequency_error: freqs.clone()?,
                 })
             });
-            points.push(Point { discretisation: *d, method: *m, outcome });
+            points.push(Point {
+                discretisation: *d,
+                method: *m,
+                outcome,
+            });
         }
     }
-    Ok(Study { plan, points, references, link_names, flexible_links, threads, cores, wall_seconds: started.elapsed().as_secs_f64() })
+    Ok(Study {
+        plan,
+        points,
+        references,
+        link_names,
+        flexible_links,
+        threads,
+        cores,
+        wall_seconds: started.elapsed().as_secs_f64(),
+    })
 }
 
 impl Study {
@@ -524,7 +614,10 @@ impl Study {
 
     /// The cheapest setting (median wall time) whose strain error is at most `target`.
     pub fn cheapest(&self, target: f64) -> Option<&Point> {
-        self.points.iter().filter(|p| p.outcome.as_ref().is_ok_and(|o| o.strain_error <= target)).min_by(|a, b| m(a).wall_median.total_cmp(&m(b).wall_median))
+        self.points
+            .iter()
+            .filter(|p| p.outcome.as_ref().is_ok_and(|o| o.strain_error <= target))
+            .min_by(|a, b| m(a).wall_median.total_cmp(&m(b).wall_median))
     }
 
     /// The thesis' settings within the sweep: 1 quintic element per link, axial DOFs
@@ -532,7 +625,14 @@ impl Study {
     pub fn thesis_points(&self) -> Vec<&Point> {
         self.points
             .iter()
-            .filter(|p| p.discretisation == Discretisation { kind: Kind::Quintic, elements: 1, axial: Axial::Rigid })
+            .filter(|p| {
+                p.discretisation
+                    == Discretisation {
+                        kind: Kind::Quintic,
+                        elements: 1,
+                        axial: Axial::Rigid,
+                    }
+            })
             .filter(|p| matches!(p.method, Method::Newmark { step_deg } if step_deg == 0.16) || matches!(p.method, Method::RungeKutta { .. }))
             .collect()
     }
@@ -545,7 +645,14 @@ impl Study {
         );
         for p in &self.points {
             let d = &p.discretisation;
-            let head = format!("{},{},{},{},{}", d.kind.name(), d.elements, axial_name(d.axial), p.method.name(), p.method.output_deg());
+            let head = format!(
+                "{},{},{},{},{}",
+                d.kind.name(),
+                d.elements,
+                axial_name(d.axial),
+                p.method.name(),
+                p.method.output_deg()
+            );
             match &p.outcome {
                 Ok(o) => {
                     let _ = writeln!(
@@ -639,7 +746,12 @@ impl Study {
                         "- {}: strain error {:.2} % (per link: {}); first {FREQUENCIES} frequencies off by {:.2} %.",
                         p.method.name(),
                         100.0 * o.strain_error,
-                        self.flexible_links.iter().zip(&o.link_errors).map(|(&j, e)| format!("{} {:.2} %", self.link_names[j], 100.0 * e)).collect::<Vec<_>>().join(", "),
+                        self.flexible_links
+                            .iter()
+                            .zip(&o.link_errors)
+                            .map(|(&j, e)| format!("{} {:.2} %", self.link_names[j], 100.0 * e))
+                            .collect::<Vec<_>>()
+                            .join(", "),
                         100.0 * o.frequency_error
                     );
                 }
@@ -671,7 +783,15 @@ impl Study {
                     );
                 }
                 Err(e) => {
-                    let _ = writeln!(md, "| {} | {} | {} | {} | failed: {} | | | | |", d.kind.name(), d.elements, axial_name(d.axial), p.method.name(), e.replace('|', "/"));
+                    let _ = writeln!(
+                        md,
+                        "| {} | {} | {} | {} | failed: {} | | | | |",
+                        d.kind.name(),
+                        d.elements,
+                        axial_name(d.axial),
+                        p.method.name(),
+                        e.replace('|', "/")
+                    );
                 }
             }
         }
@@ -683,18 +803,51 @@ impl Study {
     pub fn svg(&self, title: &str) -> String {
         let mut series = Vec::new();
         for (c, family) in ["newmark", "generalized-alpha", "runge-kutta"].iter().enumerate() {
-            let points: Vec<(f64, f64)> = self.points.iter().filter(|p| p.method.family() == *family).filter_map(|p| p.outcome.as_ref().ok()).map(|o| (o.wall_median, o.strain_error)).collect();
+            let points: Vec<(f64, f64)> = self
+                .points
+                .iter()
+                .filter(|p| p.method.family() == *family)
+                .filter_map(|p| p.outcome.as_ref().ok())
+                .map(|o| (o.wall_median, o.strain_error))
+                .collect();
             if !points.is_empty() {
-                series.push(Series { name: family.to_string(), points, stroke: Stroke::Markers, color: c });
+                series.push(Series {
+                    name: family.to_string(),
+                    points,
+                    stroke: Stroke::Markers,
+                    color: c,
+                });
             }
         }
         let front: Vec<(f64, f64)> = self.pareto().iter().map(|p| (m(p).wall_median, m(p).strain_error)).collect();
-        let (lo, hi) = front.iter().chain(series.iter().flat_map(|s| s.points.iter())).fold((f64::INFINITY, 0.0f64), |(lo, hi), p| (lo.min(p.0), hi.max(p.0)));
-        series.push(Series { name: "Pareto front".into(), points: front, stroke: Stroke::Solid, color: 6 });
+        let (lo, hi) = front
+            .iter()
+            .chain(series.iter().flat_map(|s| s.points.iter()))
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), p| (lo.min(p.0), hi.max(p.0)));
+        series.push(Series {
+            name: "Pareto front".into(),
+            points: front,
+            stroke: Stroke::Solid,
+            color: 6,
+        });
         for (i, t) in TARGETS.iter().enumerate() {
-            series.push(Series { name: format!("{} % target", 100.0 * t), points: vec![(lo, *t), (hi, *t)], stroke: Stroke::Dashed, color: 3 + i });
+            series.push(Series {
+                name: format!("{} % target", 100.0 * t),
+                points: vec![(lo, *t), (hi, *t)],
+                stroke: Stroke::Dashed,
+                color: 3 + i,
+            });
         }
-        Chart { title: title.into(), x_label: "median wall time per run (s)".into(), y_label: "midspan bending strain error (relative)".into(), log_x: true, log_y: true, x_range: None, series }.svg()
+        Chart {
+            title: title.into(),
+            x_label: "median wall time per run (s)".into(),
+            y_label: "midspan bending strain error (relative)".into(),
+            log_x: true,
+            log_y: true,
+            x_range: None,
+            series,
+        }
+        .svg()
     }
 
     /// `study.json`: what is needed to reproduce the study.
@@ -738,7 +891,14 @@ mod tests {
     use super::*;
 
     fn run_of(strains: Vec<Vec<f64>>) -> Run {
-        Run { wall_seconds: 0.0, steps: 0, revolutions: 0, dofs: 0, reduced_dofs: 0, strains }
+        Run {
+            wall_seconds: 0.0,
+            steps: 0,
+            revolutions: 0,
+            dofs: 0,
+            reduced_dofs: 0,
+            strains,
+        }
     }
 
     /// A run sampled every other reference sample is compared at those samples only, relative
@@ -758,7 +918,11 @@ mod tests {
     }
 
     fn point(time: f64, error: f64) -> Point {
-        let d = Discretisation { kind: Kind::Cubic, elements: 1, axial: Axial::Rigid };
+        let d = Discretisation {
+            kind: Kind::Cubic,
+            elements: 1,
+            axial: Axial::Rigid,
+        };
         let outcome = Ok(Measured {
             wall_median: time,
             wall_all: vec![time],
@@ -770,15 +934,35 @@ mod tests {
             link_errors: vec![error],
             frequency_error: 0.0,
         });
-        Point { discretisation: d, method: Method::Newmark { step_deg: 0.16 }, outcome }
+        Point {
+            discretisation: d,
+            method: Method::Newmark { step_deg: 0.16 },
+            outcome,
+        }
     }
 
     /// The front keeps each point that is more accurate than every cheaper one; the cheapest
     /// point reaching a target is on it.
     #[test]
     fn pareto_front_and_cheapest() {
-        let points = vec![point(1.0, 0.1), point(2.0, 0.2), point(3.0, 0.005), point(0.5, 0.3), point(5.0, 0.0005), point(4.0, 0.004)];
-        let study = Study { plan: Plan::new(true), points, references: vec![], link_names: vec!["x"], flexible_links: vec![0], threads: 1, cores: 1, wall_seconds: 0.0 };
+        let points = vec![
+            point(1.0, 0.1),
+            point(2.0, 0.2),
+            point(3.0, 0.005),
+            point(0.5, 0.3),
+            point(5.0, 0.0005),
+            point(4.0, 0.004),
+        ];
+        let study = Study {
+            plan: Plan::new(true),
+            points,
+            references: vec![],
+            link_names: vec!["x"],
+            flexible_links: vec![0],
+            threads: 1,
+            cores: 1,
+            wall_seconds: 0.0,
+        };
         let front: Vec<(f64, f64)> = study.pareto().iter().map(|p| (m(p).wall_median, m(p).strain_error)).collect();
         assert_eq!(front, vec![(0.5, 0.3), (1.0, 0.1), (3.0, 0.005), (4.0, 0.004), (5.0, 0.0005)]);
         assert_eq!(m(study.cheapest(1e-2).unwrap()).wall_median, 3.0);
@@ -840,11 +1024,21 @@ mod tests {
     fn setting_scene_replaces_the_discretisation() {
         let mut base = thesis_scene();
         base.links.get_mut("input").unwrap().elements = Some(3);
-        let d = Discretisation { kind: Kind::Septic, elements: 4, axial: Axial::Rigid };
+        let d = Discretisation {
+            kind: Kind::Septic,
+            elements: 4,
+            axial: Axial::Rigid,
+        };
         let s = setting_scene(&base, &d, &Method::RungeKutta { rtol: 1e-7 });
-        assert_eq!((s.model.element.as_str(), s.model.elements_per_link, s.model.axial), ("septic", 4, Axial::Rigid));
+        assert_eq!(
+            (s.model.element.as_str(), s.model.elements_per_link, s.model.axial),
+            ("septic", 4, Axial::Rigid)
+        );
         assert!(s.links["input"].rigid && s.links["input"].elements.is_none());
-        assert_eq!((s.integrator.method.as_str(), s.integrator.step_deg, s.integrator.rtol), ("runge-kutta", RK_OUTPUT_DEG, 1e-7));
+        assert_eq!(
+            (s.integrator.method.as_str(), s.integrator.step_deg, s.integrator.rtol),
+            ("runge-kutta", RK_OUTPUT_DEG, 1e-7)
+        );
         assert_eq!(s.run.steady_tolerance, STEADY_TOLERANCE);
     }
 }

@@ -23,9 +23,18 @@ pub struct TransientSample {
 /// `duration`).
 pub fn transient(sys: &mut System, integrator: &mut dyn Integrator, duration: f64, dt: f64, every: usize) -> Result<Vec<TransientSample>, RunError> {
     let n = sys.dofs();
-    let mut state = State { t: 0.0, x: DVector::zeros(n), v: DVector::zeros(n), a: DVector::zeros(n) };
+    let mut state = State {
+        t: 0.0,
+        x: DVector::zeros(n),
+        v: DVector::zeros(n),
+        a: DVector::zeros(n),
+    };
     let drive = sys.drive;
-    let fail = |t: f64, source| RunError::Integration { crank_deg: drive.crank(t).angle.to_degrees().rem_euclid(360.0), revolution: 0, source };
+    let fail = |t: f64, source| RunError::Integration {
+        crank_deg: drive.crank(t).angle.to_degrees().rem_euclid(360.0),
+        revolution: 0,
+        source,
+    };
     integrator.start(sys, &mut state).map_err(|e| fail(0.0, e))?;
     let steps = (duration / dt).round() as usize;
     let mut out = Vec::with_capacity(steps / every.max(1) + 1);
@@ -51,7 +60,11 @@ fn sample(sys: &System, state: &State) -> Result<TransientSample, RunError> {
     let tip = (0..sys.model.links.len())
         .map(|j| sys.model.deflection(j, sys.model.links[j].length, &states, x) - sys.model.deflection(j, 0.0, &states, x))
         .collect();
-    Ok(TransientSample { time: state.t, rate: crank.omega, tip })
+    Ok(TransientSample {
+        time: state.t,
+        rate: crank.omega,
+        tip,
+    })
 }
 
 /// What `ked transient` reports besides its files.
@@ -82,7 +95,9 @@ pub fn write_transient(scene: &crate::scene::Scene, duration: f64, out: &std::pa
     let dt = scene.integrator.step_deg.to_radians() / speed;
     let steps = (duration / dt).round() as usize;
     if steps > 10_000_000 {
-        return Err(format!("--duration = {duration} s at {dt:e} s a step is {steps} steps (at most 1e7): shorten it or raise integrator.step_deg"));
+        return Err(format!(
+            "--duration = {duration} s at {dt:e} s a step is {steps} steps (at most 1e7): shorten it or raise integrator.step_deg"
+        ));
     }
     let mut integ = crate::simulate::integrator(&scene.integrator, sys.dofs());
     // About 2000 samples whatever the duration.
@@ -106,21 +121,45 @@ pub fn write_transient(scene: &crate::scene::Scene, duration: f64, out: &std::pa
     }
     let at_speed = |s: &&TransientSample| (s.rate.abs() - speed).abs() <= 1e-9 * speed;
     let peak_of = |pick: &dyn Fn(&&TransientSample) -> bool| -> Vec<f64> {
-        (0..names.len()).map(|j| samples.iter().filter(|s| pick(s)).map(|s| s.tip[j].abs()).fold(0.0, f64::max)).collect()
+        (0..names.len())
+            .map(|j| samples.iter().filter(|s| pick(s)).map(|s| s.tip[j].abs()).fold(0.0, f64::max))
+            .collect()
     };
-    let summary = TransientSummary { steps, links: names.clone(), peak: peak_of(&|_| true), peak_at_speed: peak_of(&at_speed) };
+    let summary = TransientSummary {
+        steps,
+        links: names.clone(),
+        peak: peak_of(&|_| true),
+        peak_at_speed: peak_of(&at_speed),
+    };
     use crate::plot::{Figure, Panel, Series};
     let figure = Figure {
-        title: if scene.title.is_empty() { "Transient from rest".into() } else { scene.title.clone() },
+        title: if scene.title.is_empty() {
+            "Transient from rest".into()
+        } else {
+            scene.title.clone()
+        },
         xlabel: "time (s)".into(),
         xrange: Some((0.0, duration)),
         xstep: None,
         panels: vec![
             Panel {
                 ylabel: "tip deflection (m)".into(),
-                series: names.iter().enumerate().map(|(j, n)| Series { label: n.to_string(), points: samples.iter().map(|s| (s.time, s.tip[j])).collect() }).collect(),
+                series: names
+                    .iter()
+                    .enumerate()
+                    .map(|(j, n)| Series {
+                        label: n.to_string(),
+                        points: samples.iter().map(|s| (s.time, s.tip[j])).collect(),
+                    })
+                    .collect(),
             },
-            Panel { ylabel: "drive rate (rad/s)".into(), series: vec![Series { label: "θ̇".into(), points: samples.iter().map(|s| (s.time, s.rate)).collect() }] },
+            Panel {
+                ylabel: "drive rate (rad/s)".into(),
+                series: vec![Series {
+                    label: "θ̇".into(),
+                    points: samples.iter().map(|s| (s.time, s.rate)).collect(),
+                }],
+            },
         ],
     };
     let dir = crate::outputs::AtomicDir::new(out)?;

@@ -48,7 +48,14 @@ fn run_ked(name: &str, text: &str, out: Option<&Path>) -> (bool, String) {
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, text).unwrap();
     let out = out.map(Path::to_path_buf).unwrap_or_else(|| dir.join("out"));
-    let o = Command::new(env!("CARGO_BIN_EXE_ked")).arg("run").arg(&scene).arg("--out").arg(&out).arg("--quiet").output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_ked"))
+        .arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr).to_string();
     if !o.status.success() {
         assert!(!out.exists(), "{name}: a failed run left {} behind", out.display());
@@ -65,7 +72,12 @@ const CASES: &[(&str, &str, &str, &[&str])] = &[
     ("missing field", "crank =", "", &["missing field `crank`"]),
     ("negative length", "crank =", "crank = \"-7 in\"", &["mechanism.crank", "must be positive"]),
     ("zero width", "width =", "width = \"0 in\"", &["section.width", "must be positive"]),
-    ("zero modulus", "youngs_modulus =", "youngs_modulus = \"0 psi\"", &["material.youngs_modulus", "must be positive"]),
+    (
+        "zero modulus",
+        "youngs_modulus =",
+        "youngs_modulus = \"0 psi\"",
+        &["material.youngs_modulus", "must be positive"],
+    ),
     ("nan", "youngs_modulus =", "youngs_modulus = nan", &["material.youngs_modulus", "NaN", "finite"]),
     ("infinite", "density =", "density = inf", &["material.density", "finite"]),
     ("unknown unit", "crank =", "crank = \"7 furlongs\"", &["scene.toml:", "unknown unit 'furlongs'"]),
@@ -80,7 +92,10 @@ fn each_bad_scene_gets_a_named_error_a_nonzero_exit_and_nothing_on_disk() {
     for (case, key, line, says) in CASES {
         let (ok, stderr) = run_ked(&case.replace(' ', "-"), &edited(key, line), None);
         assert!(!ok, "{case}: accepted");
-        let message = stderr.lines().find(|l| l.starts_with("ked: error:")).unwrap_or_else(|| panic!("{case}: no error line in {stderr:?}"));
+        let message = stderr
+            .lines()
+            .find(|l| l.starts_with("ked: error:"))
+            .unwrap_or_else(|| panic!("{case}: no error line in {stderr:?}"));
         for s in *says {
             assert!(message.contains(s), "{case}: {message:?} does not say {s:?}");
         }
@@ -119,7 +134,11 @@ fn the_corpus_of_inputs_that_once_failed_is_refused() {
         let path = entry.unwrap().path();
         let text = std::fs::read_to_string(&path).unwrap();
         // First line: `# expect: <text the error must contain>`.
-        let expect = text.lines().next().and_then(|l| l.strip_prefix("# expect: ")).unwrap_or_else(|| panic!("{}: no expect line", path.display()));
+        let expect = text
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("# expect: "))
+            .unwrap_or_else(|| panic!("{}: no expect line", path.display()));
         let err = load_and_check(&text).expect_err(&format!("{} was accepted", path.display()));
         assert!(err.contains(expect), "{}: {err:?} does not say {expect:?}", path.display());
         n += 1;
@@ -128,9 +147,38 @@ fn the_corpus_of_inputs_that_once_failed_is_refused() {
 }
 
 const HOSTILE: &[&str] = &[
-    "nan", "inf", "-inf", "0", "-1", "1e308", "1e-308", "1e-200", "\"\"", "\"1e400 in\"", "\"-0 in\"", "\"7\"", "\"7 in in\"", "\"nan in\"",
-    "\"inf psi\"", "\"0.0000000001 in\"", "\"1e9 in\"", "[]", "{}", "true", "\"rigid\"", "\"free\"", "\"compliant\"", "1e-9", "100000", "18446744073709551616",
-    "-0", "\"1 rpm\"", "\"0 rpm\"", "\"1e12 rpm\"", "'", "\"\\u0000\"",
+    "nan",
+    "inf",
+    "-inf",
+    "0",
+    "-1",
+    "1e308",
+    "1e-308",
+    "1e-200",
+    "\"\"",
+    "\"1e400 in\"",
+    "\"-0 in\"",
+    "\"7\"",
+    "\"7 in in\"",
+    "\"nan in\"",
+    "\"inf psi\"",
+    "\"0.0000000001 in\"",
+    "\"1e9 in\"",
+    "[]",
+    "{}",
+    "true",
+    "\"rigid\"",
+    "\"free\"",
+    "\"compliant\"",
+    "1e-9",
+    "100000",
+    "18446744073709551616",
+    "-0",
+    "\"1 rpm\"",
+    "\"0 rpm\"",
+    "\"1e12 rpm\"",
+    "'",
+    "\"\\u0000\"",
 ];
 
 #[derive(Debug, Clone)]

@@ -22,9 +22,28 @@ fn temp_dir(tag: &str) -> PathBuf {
 fn the_thesis_scene_reaches_a_steady_state_and_writes_every_output() {
     let dir = temp_dir("main");
     let out = dir.join("out");
-    let run = ked().arg("run").arg(scene("hossne-fourbar.toml")).arg("--out").arg(&out).arg("--quiet").output().unwrap();
+    let run = ked()
+        .arg("run")
+        .arg(scene("hossne-fourbar.toml"))
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .output()
+        .unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
-    for f in ["strains.csv", "joints.csv", "dofs.csv", "crank.csv", "lengths.csv", "forces.csv", "summary.json", "report.md", "strain-coupler.svg", "strain-output.svg", "strain-input.svg"] {
+    for f in [
+        "strains.csv",
+        "joints.csv",
+        "dofs.csv",
+        "crank.csv",
+        "lengths.csv",
+        "forces.csv",
+        "summary.json",
+        "report.md",
+        "strain-coupler.svg",
+        "strain-output.svg",
+        "strain-input.svg",
+    ] {
         assert!(out.join(f).metadata().map(|m| m.len() > 0).unwrap_or(false), "{f} missing or empty");
     }
     let strains = std::fs::read_to_string(out.join("strains.csv")).unwrap();
@@ -35,8 +54,13 @@ fn the_thesis_scene_reaches_a_steady_state_and_writes_every_output() {
     assert_eq!(rows.len(), 3 * 2250);
     let mut angles: Vec<f64> = rows.iter().map(|r| r[0].parse().unwrap()).collect();
     angles.dedup();
-    assert!(angles.windows(2).all(|w| w[1] - w[0] <= 8.0 && w[1] > w[0]), "samples at most 8° apart, increasing");
-    assert!(rows.iter().all(|r| r[2].parse::<f64>().unwrap().is_finite() && r[3].parse::<f64>().unwrap().is_finite()));
+    assert!(
+        angles.windows(2).all(|w| w[1] - w[0] <= 8.0 && w[1] > w[0]),
+        "samples at most 8° apart, increasing"
+    );
+    assert!(rows
+        .iter()
+        .all(|r| r[2].parse::<f64>().unwrap().is_finite() && r[3].parse::<f64>().unwrap().is_finite()));
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let revs = summary["revolutions_to_steady_state"].as_u64().unwrap();
     assert!(revs >= 2 && revs < 200, "{revs}");
@@ -57,7 +81,13 @@ fn the_thesis_scene_reaches_a_steady_state_and_writes_every_output() {
 fn the_thesis_own_model_is_refused_for_its_zero_stiffness_mode_and_nothing_is_written() {
     let dir = temp_dir("thesis");
     let out = dir.join("out");
-    let run = ked().arg("run").arg(scene("hossne-fourbar-thesis.toml")).arg("--out").arg(&out).output().unwrap();
+    let run = ked()
+        .arg("run")
+        .arg(scene("hossne-fourbar-thesis.toml"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(!run.status.success());
     let err = String::from_utf8_lossy(&run.stderr);
     assert!(err.contains("mode") && err.contains("free drive"), "{err}");
@@ -73,7 +103,13 @@ fn a_failed_run_leaves_an_existing_output_directory_as_it_was() {
     let out = dir.join("out");
     std::fs::create_dir(&out).unwrap();
     std::fs::write(out.join("old.txt"), "previous results").unwrap();
-    let run = ked().arg("run").arg(scene("hossne-fourbar-thesis.toml")).arg("--out").arg(&out).output().unwrap();
+    let run = ked()
+        .arg("run")
+        .arg(scene("hossne-fourbar-thesis.toml"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(!run.status.success());
     assert_eq!(std::fs::read_to_string(out.join("old.txt")).unwrap(), "previous results");
     std::fs::remove_dir_all(&dir).unwrap();

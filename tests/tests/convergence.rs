@@ -98,7 +98,10 @@ fn pinned_pinned_first_frequency_converges_at_the_hermite_rate() {
         let errors: Vec<f64> = MESHES.iter().map(|&n| pinned_pinned_errors(k, n, 1)[0]).collect();
         let s = slopes(&MESHES, &errors);
         let &(a, b, slope, _) = resolved(&s, PINNED_FLOOR).last().unwrap();
-        assert!((slope - expected).abs() <= 0.3, "k = {k}: slope {slope:.2} over {a} → {b} elements, expected {expected}; all: {s:.3?}");
+        assert!(
+            (slope - expected).abs() <= 0.3,
+            "k = {k}: slope {slope:.2} over {a} → {b} elements, expected {expected}; all: {s:.3?}"
+        );
         // Past the threshold the error stays at round-off: the eigensolver is not the limit.
         assert!(errors.iter().all(|&e| e < 0.2), "k = {k}: {errors:?}");
         if k > 1 {
@@ -171,7 +174,10 @@ fn cantilever_scene_converges_at_the_hermite_rate() {
         let r = resolved(&s, CANTILEVER_FLOOR);
         let &(a, b, slope, _) = r.last().unwrap();
         if k < 2 {
-            assert!((slope - expected).abs() <= 0.3, "{name}: slope {slope:.2} over {a} → {b}, expected {expected}; all: {s:.3?}");
+            assert!(
+                (slope - expected).abs() <= 0.3,
+                "{name}: slope {slope:.2} over {a} → {b}, expected {expected}; all: {s:.3?}"
+            );
         } else {
             let tail: Vec<f64> = r.iter().filter(|p| p.0 >= 4).map(|p| p.2).collect();
             assert!(tail.len() >= 2 && tail.windows(2).all(|w| w[1] > w[0]), "{name}: not rising: {s:.3?}");

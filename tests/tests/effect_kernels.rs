@@ -102,9 +102,17 @@ fn frame_rate_terms_make_rigid_translations_force_free_exactly() {
             let value = |v: Var| vals.iter().find(|(w, _)| *w == v).unwrap_or_else(|| panic!("{}", v.name())).1.clone();
             for (what, with, without) in [("S'", &damping, &g.gyroscopic), ("S", &stiffness, &g.dynamic_stiffness)] {
                 let full: Vec<BigRational> = with.mul(&s).entries().iter().map(|p| eval(p, &value)).collect();
-                assert!(full.iter().all(Zero::is_zero), "{}: the coefficient of {what} with the frame-rate terms moves a rigid translation: {full:?}", spec.name());
+                assert!(
+                    full.iter().all(Zero::is_zero),
+                    "{}: the coefficient of {what} with the frame-rate terms moves a rigid translation: {full:?}",
+                    spec.name()
+                );
                 let bare: Vec<BigRational> = without.mul(&s).entries().iter().map(|p| eval(p, &value)).collect();
-                assert!(bare.iter().any(|x| !x.is_zero()), "{}: without the frame-rate terms the coefficient of {what} should not vanish", spec.name());
+                assert!(
+                    bare.iter().any(|x| !x.is_zero()),
+                    "{}: without the frame-rate terms the coefficient of {what} should not vanish",
+                    spec.name()
+                );
             }
         }
     }
@@ -164,9 +172,18 @@ fn per_effect_kernels_sum_to_the_full_blocks() {
                 let (w, a) = (uniform(&mut r, -500.0, 500.0), uniform(&mut r, -1e5, 1e5));
                 let th = uniform(&mut r, 0.0, std::f64::consts::TAU);
                 let (c, s) = (th.cos(), th.sin());
-                let (x1d, y1d, x1dd, y1dd) = (uniform(&mut r, -50.0, 50.0), uniform(&mut r, -50.0, 50.0), uniform(&mut r, -1e4, 1e4), uniform(&mut r, -1e4, 1e4));
+                let (x1d, y1d, x1dd, y1dd) = (
+                    uniform(&mut r, -50.0, 50.0),
+                    uniform(&mut r, -50.0, 50.0),
+                    uniform(&mut r, -1e4, 1e4),
+                    uniform(&mut r, -1e4, 1e4),
+                );
                 let full = k::dynamic_stiffness_global(l, m, ea, ei, w, a, c, s);
-                let (kk, cc, tt) = (k::stiffness_global(l, ea, ei, c, s), k::centrifugal_global(l, m, c, s), k::tangential_global(l, m, c, s));
+                let (kk, cc, tt) = (
+                    k::stiffness_global(l, ea, ei, c, s),
+                    k::centrifugal_global(l, m, c, s),
+                    k::tangential_global(l, m, c, s),
+                );
                 let load = k::load_global(l, m, w, a, x1d, y1d, x1dd, y1dd, c, s);
                 let accel = k::load_accel_global(l, m, w, a, x1dd - w * y1d, y1dd + w * x1d, c, s);
                 let (g, g1) = (k::gyroscopic_global(l, m, w, c, s), k::gyroscopic_global(l, m, 1.0, c, s));
@@ -190,7 +207,13 @@ fn per_effect_kernels_sum_to_the_full_blocks() {
                     }
                 }
             }
-            eprintln!("{}: K_D vs parts {:.1} ε, gyroscopic vs θ̇·unit {:.1} ε, Q vs Q_accel {:.1} ε", stringify!($k), worst[0], worst[1], worst[2]);
+            eprintln!(
+                "{}: K_D vs parts {:.1} ε, gyroscopic vs θ̇·unit {:.1} ε, Q vs Q_accel {:.1} ε",
+                stringify!($k),
+                worst[0],
+                worst[1],
+                worst[2]
+            );
             assert!(worst[0] < 64.0 && worst[1] < 4.0, "{worst:?}");
             worst[2]
         }};
@@ -205,8 +228,17 @@ fn per_effect_kernels_sum_to_the_full_blocks() {
 fn thesis_scene(extra_effects: &str) -> Scene {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../runtime/scenes/hossne-fourbar.toml")).unwrap();
     // The extra settings replace the scene's own lines for the same keys.
-    let keys: Vec<&str> = extra_effects.lines().filter_map(|l| l.split('=').next()).map(str::trim).filter(|k| !k.is_empty()).collect();
-    let text: String = text.lines().filter(|l| !keys.iter().any(|k| l.trim_start().starts_with(&format!("{k} =")))).map(|l| format!("{l}\n")).collect();
+    let keys: Vec<&str> = extra_effects
+        .lines()
+        .filter_map(|l| l.split('=').next())
+        .map(str::trim)
+        .filter(|k| !k.is_empty())
+        .collect();
+    let text: String = text
+        .lines()
+        .filter(|l| !keys.iter().any(|k| l.trim_start().starts_with(&format!("{k} ="))))
+        .map(|l| format!("{l}\n"))
+        .collect();
     let text = text.replace("[effects]\n", &format!("[effects]\n{extra_effects}\n"));
     Scene::parse(&text, "hossne-fourbar.toml").unwrap()
 }
@@ -241,9 +273,18 @@ fn the_assembly_is_the_sum_of_its_effects() {
         Terms { gyroscopic: true, ..none },
         Terms { centrifugal: true, ..none },
         Terms { tangential: true, ..none },
-        Terms { frame_rate_terms: true, ..none },
-        Terms { geometric_stiffness: true, ..none },
-        Terms { rayleigh: all.rayleigh, ..none },
+        Terms {
+            frame_rate_terms: true,
+            ..none
+        },
+        Terms {
+            geometric_stiffness: true,
+            ..none
+        },
+        Terms {
+            rayleigh: all.rayleigh,
+            ..none
+        },
     ];
     let n = sys.model.dofs;
     for angle in [0.3, 1.7, 4.0] {

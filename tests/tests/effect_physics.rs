@@ -143,7 +143,10 @@ fn cantilever_frequency_converges_to_the_exact_one() {
     let exact = beta * beta * (EI / (RHO_A * LENGTH.powi(4))).sqrt();
     for n in [1, 2, 4] {
         let w = spinning_omega_sq(n, 1e-9, false, false).sqrt();
-        eprintln!("clamped-free, {n} quintic element(s): ω₁ = {w:.10} rad/s, exact {exact:.10}, error {:.2e}", w / exact - 1.0);
+        eprintln!(
+            "clamped-free, {n} quintic element(s): ω₁ = {w:.10} rad/s, exact {exact:.10}, error {:.2e}",
+            w / exact - 1.0
+        );
         // The quintic element converges fast in the frequency: one element is 2e-6 off.
         assert!((w / exact - 1.0).abs() < [0.0, 1e-5, 1e-7, 0.0, 1e-9][n], "{n}: {w} vs {exact}");
     }
@@ -165,7 +168,9 @@ fn spinning_cantilever_rises_by_southwell() {
     let phi = |s: f64| (b * s).cosh() - (b * s).cos() - sigma * ((b * s).sinh() - (b * s).sin());
     let dphi = |s: f64| b * ((b * s).sinh() + (b * s).sin() - sigma * ((b * s).cosh() - (b * s).cos()));
     // In x = sL: α = L² ∫ ½(1 − s²) (dφ/ds)² ds / (L² ∫ φ² ds)… the L's cancel.
-    let (num, den) = gauss(40).iter().fold((0.0, 0.0), |(n, d), &(s, w)| (n + w * 0.5 * (1.0 - s * s) * dphi(s).powi(2), d + w * phi(s).powi(2)));
+    let (num, den) = gauss(40).iter().fold((0.0, 0.0), |(n, d), &(s, w)| {
+        (n + w * 0.5 * (1.0 - s * s) * dphi(s).powi(2), d + w * phi(s).powi(2))
+    });
     let alpha_exact = num / den;
     eprintln!("Southwell coefficient of the exact first mode: {alpha_exact:.6}");
     assert!((alpha_exact - 1.193).abs() < 5e-4, "{alpha_exact}");
@@ -194,7 +199,10 @@ fn spinning_cantilever_rises_by_southwell() {
         // cantilever with rigid axial DOFs vanish): in-plane = α − 1 to rounding.
         assert!((in_plane - (geometric - 1.0)).abs() < 1e-12, "{in_plane} vs {geometric}");
         // The mode converges like h^4 in its slope; the coefficient with it.
-        assert!((geometric - alpha_exact).abs() < [0.0, 1e-4, 1e-6, 0.0, 1e-7, 0.0, 0.0, 0.0, 1e-8][n], "{n}: {geometric} vs {alpha_exact}");
+        assert!(
+            (geometric - alpha_exact).abs() < [0.0, 1e-4, 1e-6, 0.0, 1e-7, 0.0, 0.0, 0.0, 1e-8][n],
+            "{n}: {geometric} vs {alpha_exact}"
+        );
         last = geometric;
     }
     assert!((last - alpha_exact).abs() < 1e-8, "{last} vs {alpha_exact}");
@@ -205,9 +213,16 @@ fn spinning_cantilever_rises_by_southwell() {
     for speed in [1.0, 2.0, 4.0, 6.0] {
         let with = spinning_omega_sq(4, speed, true, true);
         let without = spinning_omega_sq(4, speed, true, false);
-        eprintln!("Ω = {speed} rad/s: ω₁² = {with:.4} with stiffening (ω₀² + (α−1)Ω² = {:.4}), {without:.4} without", w0 + (alpha_exact - 1.0) * speed * speed);
+        eprintln!(
+            "Ω = {speed} rad/s: ω₁² = {with:.4} with stiffening (ω₀² + (α−1)Ω² = {:.4}), {without:.4} without",
+            w0 + (alpha_exact - 1.0) * speed * speed
+        );
         assert!(with > w0, "{speed}");
-        assert!((without - (w0 - speed * speed)).abs() < 1e-9 * w0 + 1e-6, "softening is −Ω²: {without} vs {}", w0 - speed * speed);
+        assert!(
+            (without - (w0 - speed * speed)).abs() < 1e-9 * w0 + 1e-6,
+            "softening is −Ω²: {without} vs {}",
+            w0 - speed * speed
+        );
     }
     assert!(spinning_omega_sq(4, 6.0, true, false) < 0.0);
 }
@@ -226,7 +241,10 @@ fn tip_mass_lowers_the_cantilever_frequency_exactly() {
         let mut sys = System::new(&cantilever(4, 1e-9, NO_MOTION_EFFECTS, &lumped)).unwrap();
         let ls = matrices(&mut sys, 0.0);
         let w = modes(&ls.mass, &ls.stiffness).0[0].sqrt();
-        eprintln!("tip mass {ratio} × beam mass: ω₁ = {w:.8} rad/s, exact {exact:.8} (β = {beta:.6}), error {:.1e}", w / exact - 1.0);
+        eprintln!(
+            "tip mass {ratio} × beam mass: ω₁ = {w:.8} rad/s, exact {exact:.8} (β = {beta:.6}), error {:.1e}",
+            w / exact - 1.0
+        );
         assert!((w / exact - 1.0).abs() < 1e-6, "{ratio}: {w} vs {exact}");
         // And switching the effect off gives back the bare beam.
         let mut off = System::new(&cantilever(4, 1e-9, &format!("{NO_MOTION_EFFECTS}\nlumped_masses = false"), &lumped)).unwrap();
@@ -287,7 +305,10 @@ fn rayleigh_damping_gives_the_requested_modal_ratios() {
         .collect();
     let decrement = (peaks[0] / peaks[peaks.len() - 1]).ln() / (peaks.len() - 1) as f64;
     let measured = decrement / (4.0 * PI * PI + decrement * decrement).sqrt();
-    eprintln!("free decay of mode 1 over {} periods: δ = {decrement:.6}, ζ = {measured:.6} (requested {zeta})", peaks.len() - 1);
+    eprintln!(
+        "free decay of mode 1 over {} periods: δ = {decrement:.6}, ζ = {measured:.6} (requested {zeta})",
+        peaks.len() - 1
+    );
     // Newmark's trapezoidal rule maps the modal eigenvalue λ = ω(−ζ ± i√(1−ζ²)) to
     // (1 + hλ/2)/(1 − hλ/2): the decay rate per period is right to O((ωh)²/12) = 2e-5 at
     // 400 steps a period, and the parabolic peaks to about the same.
@@ -356,7 +377,10 @@ fn gravity_sags_a_pinned_link_by_the_beam_formula() {
         let q = rho * width * depth * 9.80665;
         let ei = e * width * depth.powi(3) / 12.0;
         let formula = -5.0 * q * l.powi(4) / (384.0 * ei);
-        eprintln!("gravity sag, {elements} element(s): {sag:.12e} m, 5qL⁴/384EI = {formula:.12e} m, error {:.1e}", sag / formula - 1.0);
+        eprintln!(
+            "gravity sag, {elements} element(s): {sag:.12e} m, 5qL⁴/384EI = {formula:.12e} m, error {:.1e}",
+            sag / formula - 1.0
+        );
         assert!((sag / formula - 1.0).abs() < 1e-9, "{sag} vs {formula}");
         // The pins do not move (to rounding): the sag is the beam's own.
         assert!(w(0.0).abs() < 1e-9 * formula.abs() && w(l).abs() < 1e-9 * formula.abs());
@@ -400,7 +424,10 @@ fn axial_force_shifts_the_pinned_beam_frequency_as_euler_says() {
             let sub = |a: &DMatrix<f64>| DMatrix::from_fn(keep.len(), keep.len(), |i, j| a[(keep[i], keep[j])]);
             let w2 = modes(&sub(&mm), &sub(&kk)).0[0];
             let exact = w0 * w0 * (1.0 + ratio);
-            eprintln!("{elements} elements, P = {ratio:+} P_E: ω₁² = {w2:.10}, Euler {exact:.10}, error {:.1e}", w2 / exact - 1.0);
+            eprintln!(
+                "{elements} elements, P = {ratio:+} P_E: ω₁² = {w2:.10}, Euler {exact:.10}, error {:.1e}",
+                w2 / exact - 1.0
+            );
             // Judged against ω₀²: near buckling ω² itself is small and its relative error large.
             assert!((w2 - exact).abs() < [0.0, 0.0, 1e-5, 0.0, 1e-7][elements] * w0 * w0, "{w2} vs {exact}");
         }
@@ -467,7 +494,10 @@ fn kane_spin_up_beam_stays_bounded_only_with_geometric_stiffening() {
     // A load ramped over T_s = 15 s, smooth but with a kink in its rate at each end of the
     // ramp, leaves a residual vibration of about ḟ/(k ω) per kink: π/(T_s ω₁) ≈ 5 % of the
     // peak quasi-static deflection each at ω₁ ≥ ω₀ = 3.8 rad/s; two kinks, ≤ 11 %.
-    assert!(rel_diff < 0.15, "dynamic response departs from the quasi-static one by {rel_diff:.3} of its peak");
+    assert!(
+        rel_diff < 0.15,
+        "dynamic response departs from the quasi-static one by {rel_diff:.3} of its peak"
+    );
     assert!(after < peak, "after the ramp the tip only swings about the straight beam: {after} vs {peak}");
     let (peak_off, _, _, _) = kane(false);
     assert!(peak_off > 1e3 * peak, "without stiffening the deflection diverges: {peak_off:e} vs {peak:e}");

@@ -34,18 +34,13 @@ fn elements() -> &'static [Element] {
     ELEMENTS.get_or_init(|| {
         SPECS
             .iter()
-            .map(|&(k, a)| {
-                derive(ElementSpec::new(k, a).unwrap()).unwrap_or_else(|e| panic!("derive k={k} a={a}: {e}"))
-            })
+            .map(|&(k, a)| derive(ElementSpec::new(k, a).unwrap()).unwrap_or_else(|e| panic!("derive k={k} a={a}: {e}")))
             .collect()
     })
 }
 
 fn element(k: u32, a: u32) -> &'static Element {
-    elements()
-        .iter()
-        .find(|e| e.spec.continuity == k && e.spec.axial_continuity == a)
-        .unwrap()
+    elements().iter().find(|e| e.spec.continuity == k && e.spec.axial_continuity == a).unwrap()
 }
 
 fn v(var: Var) -> Poly {
@@ -68,19 +63,13 @@ fn first_difference(a: &Matrix, b: &Matrix) -> String {
 }
 
 fn assert_matrix_eq(e: &Element, what: &str, got: &Matrix, want: &Matrix) {
-    assert!(
-        got == want,
-        "{}: {what} differs at {}",
-        e.name(),
-        first_difference(got, want)
-    );
+    assert!(got == want, "{}: {what} differs at {}", e.name(), first_difference(got, want));
 }
 
 /// A polynomial in x at node 0 (x = 0) or node 1 (x = L).
 fn at_node(p: &Poly, node: u8) -> Poly {
     let x = if node == 0 { Poly::zero() } else { v(Var::L) };
-    p.substitute(Var::X, &x)
-        .expect("shape functions have no negative powers of x")
+    p.substitute(Var::X, &x).expect("shape functions have no negative powers of x")
 }
 
 fn d_dx(p: &Poly, n: u32) -> Poly {
@@ -135,17 +124,9 @@ fn elastic_stiffness_is_exactly_symmetric() {
 #[test]
 fn gyroscopic_matrix_is_exactly_skew() {
     for e in elements() {
-        assert!(
-            e.eom.gyroscopic.is_skew(),
-            "{}: gyroscopic matrix is not skew",
-            e.name()
-        );
+        assert!(e.eom.gyroscopic.is_skew(), "{}: gyroscopic matrix is not skew", e.name());
         // A zero matrix is trivially skew; the Coriolis coupling of u and w must exist.
-        assert!(
-            e.eom.gyroscopic.nonzeros() > 0,
-            "{}: gyroscopic matrix is zero",
-            e.name()
-        );
+        assert!(e.eom.gyroscopic.nonzeros() > 0, "{}: gyroscopic matrix is zero", e.name());
     }
 }
 
@@ -168,12 +149,7 @@ fn dynamic_stiffness_is_elastic_plus_centrifugal_plus_tangential() {
             .k
             .add(&e.centrifugal.scale(&v(Var::ThetaDot).pow(2)))
             .add(&e.tangential.scale(&v(Var::ThetaDDot)));
-        assert_matrix_eq(
-            e,
-            "K_D vs K + thetadot^2 centrifugal + thetaddot tangential",
-            &e.eom.dynamic_stiffness,
-            &want,
-        );
+        assert_matrix_eq(e, "K_D vs K + thetadot^2 centrifugal + thetaddot tangential", &e.eom.dynamic_stiffness, &want);
     }
 }
 
@@ -214,11 +190,7 @@ fn load_vector_matches_thesis_7_26() {
         let g_coef = m.mul(&td).mul(&v(Var::X1Dot)).add(&m.mul(&v(Var::Y1DDot))).neg();
         let n_coef = m.mul(&td.pow(2));
         let l_coef = m.mul(&v(Var::ThetaDDot)).neg();
-        let want =
-            i.e.scale(&e_coef)
-                .add(&i.g.scale(&g_coef))
-                .add(&i.n.scale(&n_coef))
-                .add(&i.l.scale(&l_coef));
+        let want = i.e.scale(&e_coef).add(&i.g.scale(&g_coef)).add(&i.n.scale(&n_coef)).add(&i.l.scale(&l_coef));
         assert_matrix_eq(e, "Q vs 7.26", &e.eom.load, &want);
     }
 }
@@ -304,11 +276,7 @@ fn stiffness_is_positive_semidefinite_with_three_zero_eigenvalues() {
         // D^-1/2 K D^-1/2 with D = diag K has the same number of zero, positive and negative
         // eigenvalues (Sylvester's law of inertia) and a spectrum spread of ~1e-4 at most.
         let d: Vec<f64> = (0..n).map(|i| k[(i, i)]).collect();
-        assert!(
-            d.iter().all(|&x| x > 0.0),
-            "{}: diagonal of K not positive: {d:?}",
-            e.name()
-        );
+        assert!(d.iter().all(|&x| x > 0.0), "{}: diagonal of K not positive: {d:?}", e.name());
         let scaled = nalgebra::DMatrix::from_fn(n, n, |i, j| k[(i, j)] / (d[i] * d[j]).sqrt());
         let mut eig: Vec<f64> = scaled.symmetric_eigen().eigenvalues.iter().copied().collect();
         eig.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -317,18 +285,9 @@ fn stiffness_is_positive_semidefinite_with_three_zero_eigenvalues() {
         // 1e-5·max (printed), so 1e-10 separates them with a wide gap on either side.
         let tol = 1e-10 * max;
         let zeros = eig.iter().filter(|l| l.abs() <= tol).count();
-        assert!(
-            eig[0] >= -tol,
-            "{}: negative eigenvalue {} (eigenvalues {eig:?})",
-            e.name(),
-            eig[0]
-        );
+        assert!(eig[0] >= -tol, "{}: negative eigenvalue {} (eigenvalues {eig:?})", e.name(), eig[0]);
         assert_eq!(zeros, 3, "{}: eigenvalues {eig:?}", e.name());
-        eprintln!(
-            "{}: smallest nonzero eigenvalue / largest = {:.3e}",
-            e.name(),
-            eig[3] / max
-        );
+        eprintln!("{}: smallest nonzero eigenvalue / largest = {:.3e}", e.name(), eig[3] / max);
     }
 }
 
@@ -346,23 +305,11 @@ fn shape_functions_meet_their_nodal_conditions() {
                 Field::U => (&sf.n_u[i], &sf.n_w[i]),
                 Field::W => (&sf.n_w[i], &sf.n_u[i]),
             };
-            assert!(
-                other.is_zero(),
-                "{}: shape function of {} leaks into the other field",
-                e.name(),
-                di.label()
-            );
+            assert!(other.is_zero(), "{}: shape function of {} leaks into the other field", e.name(), di.label());
             for (j, dj) in e.dofs.iter().enumerate().filter(|(_, d)| d.field == di.field) {
                 let got = at_node(&d_dx(own, dj.derivative), dj.node);
                 let want = if i == j { Poly::one() } else { Poly::zero() };
-                assert_eq!(
-                    got,
-                    want,
-                    "{}: shape function of {} at condition {}",
-                    e.name(),
-                    di.label(),
-                    dj.label()
-                );
+                assert_eq!(got, want, "{}: shape function of {} at condition {}", e.name(), di.label(), dj.label());
             }
         }
     }
@@ -374,11 +321,7 @@ fn shape_functions_meet_their_nodal_conditions() {
 fn shape_functions_reproduce_polynomials_up_to_their_degree() {
     for e in elements() {
         let (k, a) = (e.spec.continuity, e.spec.axial_continuity);
-        let combine = |n: &[Poly], s: &Matrix| {
-            n.iter()
-                .zip(s.entries())
-                .fold(Poly::zero(), |acc, (n, s)| acc.add(&n.mul(s)))
-        };
+        let combine = |n: &[Poly], s: &Matrix| n.iter().zip(s.entries()).fold(Poly::zero(), |acc, (n, s)| acc.add(&n.mul(s)));
         for p in 0..=2 * k + 1 {
             let s = nodal_vector(e, &Poly::zero(), &x_pow(p));
             assert_eq!(combine(&e.shape.n_w, &s), x_pow(p), "{}: w = x^{p}", e.name());
@@ -429,10 +372,7 @@ fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
 
 /// The rule mapped to [0, L].
 fn gauss_on(n: usize, l: f64) -> Vec<(f64, f64)> {
-    gauss_legendre(n)
-        .into_iter()
-        .map(|(x, w)| (0.5 * l * (1.0 + x), 0.5 * l * w))
-        .collect()
+    gauss_legendre(n).into_iter().map(|(x, w)| (0.5 * l * (1.0 + x), 0.5 * l * w)).collect()
 }
 
 /// The quadrature must be right before it can judge anything else.
@@ -444,16 +384,10 @@ fn gauss_legendre_rule_is_exact_to_degree_two_n_minus_one() {
             let got: f64 = rule.iter().map(|(x, w)| w * x.powi(j)).sum();
             let want = if j % 2 == 0 { 2.0 / (j + 1) as f64 } else { 0.0 };
             if j < 2 * n as i32 {
-                assert!(
-                    (got - want).abs() <= 4e-16 * n as f64,
-                    "n = {n}: x^{j}: {got} vs {want}"
-                );
+                assert!((got - want).abs() <= 4e-16 * n as f64, "n = {n}: x^{j}: {got} vs {want}");
             } else {
                 // Degree 2n is beyond the rule: the error is visibly nonzero.
-                assert!(
-                    (got - want).abs() > 1e-12,
-                    "n = {n}: x^{j} integrated exactly, rule is not n-point"
-                );
+                assert!((got - want).abs() > 1e-12, "n = {n}: x^{j} integrated exactly, rule is not n-point");
             }
         }
     }
@@ -514,21 +448,11 @@ fn eval_rounded_once(p: &Poly, x: f64, l: f64) -> f64 {
 }
 
 fn x_degree(ps: &[Poly]) -> u32 {
-    ps.iter()
-        .flat_map(|p| p.terms().map(|(m, _)| m.exponent(Var::X)))
-        .max()
-        .unwrap_or(0)
-        .max(0) as u32
+    ps.iter().flat_map(|p| p.terms().map(|(m, _)| m.exponent(Var::X))).max().unwrap_or(0).max(0) as u32
 }
 
 /// Quadrature of ∫₀ᴸ weight(x)·fᵢ(x)·gⱼ(x) dx (g = None for a vector ∫ weight·fᵢ).
-fn quad_matrix(
-    rule: &[(f64, f64)],
-    f: &[Vec<f64>],
-    g: Option<&[Vec<f64>]>,
-    weight: impl Fn(f64) -> f64,
-    scale: f64,
-) -> Vec<f64> {
+fn quad_matrix(rule: &[(f64, f64)], f: &[Vec<f64>], g: Option<&[Vec<f64>]>, weight: impl Fn(f64) -> f64, scale: f64) -> Vec<f64> {
     let n = f[0].len();
     let cols = if g.is_some() { n } else { 1 };
     let mut out = vec![0.0; n * cols];
@@ -558,11 +482,7 @@ fn integrals_agree_with_gauss_legendre_quadrature() {
         let points = x_degree(&sf.n_u).max(x_degree(&sf.n_w)) as usize + 1;
         for l in [0.05, 0.3, 1.0, 1.3, 4.7, 20.0] {
             let rule = gauss_on(points, l);
-            let at = |ps: &[Poly]| -> Vec<Vec<f64>> {
-                rule.iter()
-                    .map(|&(x, _)| ps.iter().map(|p| eval_rounded_once(p, x, l)).collect())
-                    .collect()
-            };
+            let at = |ps: &[Poly]| -> Vec<Vec<f64>> { rule.iter().map(|&(x, _)| ps.iter().map(|p| eval_rounded_once(p, x, l)).collect()).collect() };
             let (nu, nw, nu1, nw2) = (at(&sf.n_u), at(&sf.n_w), at(&nu_x), at(&nw_xx));
             let one = |_: f64| 1.0;
             let ident = |x: f64| x;
@@ -583,11 +503,7 @@ fn integrals_agree_with_gauss_legendre_quadrature() {
                 assert_eq!(exact.len(), numeric.len(), "{key}");
                 let scale = exact.iter().fold(0.0f64, |m, x| m.max(x.abs()));
                 assert!(scale > 0.0, "{}: {key} is zero", e.name());
-                let err = exact
-                    .iter()
-                    .zip(&numeric)
-                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
-                    / scale;
+                let err = exact.iter().zip(&numeric).fold(0.0f64, |m, (a, b)| m.max((a - b).abs())) / scale;
                 worst = worst.max(err);
                 assert!(
                     err <= 1e-13,
@@ -630,12 +546,7 @@ fn textbook(e: &Element, bar: &[[&str; 2]; 2], beam: &[[&str; 4]; 4]) -> Matrix 
             .unwrap()
     };
     let u = [find(Field::U, 0, 0), find(Field::U, 1, 0)];
-    let w = [
-        find(Field::W, 0, 0),
-        find(Field::W, 0, 1),
-        find(Field::W, 1, 0),
-        find(Field::W, 1, 1),
-    ];
+    let w = [find(Field::W, 0, 0), find(Field::W, 0, 1), find(Field::W, 1, 0), find(Field::W, 1, 1)];
     let mut out = Matrix::zeros(e.dofs.len(), e.dofs.len());
     let p = |s: &str| parse(s).unwrap_or_else(|err| panic!("{s}: {err}"));
     for (a, &i) in u.iter().enumerate() {
@@ -655,23 +566,13 @@ fn textbook(e: &Element, bar: &[[&str; 2]; 2], beam: &[[&str; 4]; 4]) -> Matrix 
 fn cubic_mass_matrix_is_textbook_consistent_mass() {
     let e = element(1, 0);
     assert_eq!(e.dofs.len(), 6);
-    assert_matrix_eq(
-        e,
-        "M_D vs textbook mass",
-        &e.eom.mass,
-        &textbook(e, &BAR_MASS, &BEAM_MASS),
-    );
+    assert_matrix_eq(e, "M_D vs textbook mass", &e.eom.mass, &textbook(e, &BAR_MASS, &BEAM_MASS));
 }
 
 #[test]
 fn cubic_stiffness_matrix_is_textbook_stiffness() {
     let e = element(1, 0);
-    assert_matrix_eq(
-        e,
-        "K vs textbook stiffness",
-        &e.integrals.k,
-        &textbook(e, &BAR_STIFFNESS, &BEAM_STIFFNESS),
-    );
+    assert_matrix_eq(e, "K vs textbook stiffness", &e.integrals.k, &textbook(e, &BAR_STIFFNESS, &BEAM_STIFFNESS));
 }
 
 // ---------------------------------------------------------------------------------------
@@ -828,11 +729,7 @@ fn lagrange_check(e: &Element, seed: u64, acceleration_form: bool) -> f64 {
     let sf = &e.shape;
     // Two points more than exactness needs for T (degree 2·deg in x).
     let rule = gauss_on(x_degree(&sf.n_u).max(x_degree(&sf.n_w)) as usize + 2, l);
-    let tab = |ps: &[Poly]| -> Vec<Vec<f64>> {
-        rule.iter()
-            .map(|&(x, _)| ps.iter().map(|p| eval_at(p, x, l, ea, ei)).collect())
-            .collect()
-    };
+    let tab = |ps: &[Poly]| -> Vec<Vec<f64>> { rule.iter().map(|&(x, _)| ps.iter().map(|p| eval_at(p, x, l, ea, ei)).collect()).collect() };
     let beam = Beam {
         m,
         l,
@@ -848,12 +745,7 @@ fn lagrange_check(e: &Element, seed: u64, acceleration_form: bool) -> f64 {
         rule: rule.clone(),
     };
     // Higher-derivative DOFs scale like L^-j; keep each one's contribution O(0.1).
-    let scaled = |rng: &mut Rng, amp: f64| -> Vec<f64> {
-        e.dofs
-            .iter()
-            .map(|d| amp * rng.uniform(-1.0, 1.0) / beam.l.powi(d.derivative as i32))
-            .collect()
-    };
+    let scaled = |rng: &mut Rng, amp: f64| -> Vec<f64> { e.dofs.iter().map(|d| amp * rng.uniform(-1.0, 1.0) / beam.l.powi(d.derivative as i32)).collect() };
     let (s0, s1, s2) = (scaled(&mut rng, 0.1), scaled(&mut rng, 0.3), scaled(&mut rng, 1.0));
 
     // Numerical Lagrange residual at t = 0.
@@ -863,18 +755,14 @@ fn lagrange_check(e: &Element, seed: u64, acceleration_form: bool) -> f64 {
     let numeric: Vec<f64> = (0..n)
         .map(|i| {
             let momentum = |t: f64| partial(|sd| beam.kinetic(&s_at(t), sd, t), &sd_at(t), i);
-            d_dt(momentum, h) - partial(|s| beam.kinetic(s, &s1, 0.0), &s0, i)
-                + partial(|s| beam.potential(s, 0.0), &s0, i)
+            d_dt(momentum, h) - partial(|s| beam.kinetic(s, &s1, 0.0), &s0, i) + partial(|s| beam.potential(s, 0.0), &s0, i)
         })
         .collect();
 
     // The exact equation, evaluated with frame quantities derived from the same motion.
     let th0 = beam.theta[0];
     let vel = beam.frame_velocity(0.0);
-    let rate = [
-        d_dt(|t| beam.frame_velocity(t)[0], h),
-        d_dt(|t| beam.frame_velocity(t)[1], h),
-    ];
+    let rate = [d_dt(|t| beam.frame_velocity(t)[0], h), d_dt(|t| beam.frame_velocity(t)[1], h)];
     let accel = rot(-th0, [beam.r1[0][2], beam.r1[1][2]]);
     let value = |var: Var| match var {
         Var::M => beam.m,
@@ -897,11 +785,7 @@ fn lagrange_check(e: &Element, seed: u64, acceleration_form: bool) -> f64 {
         Var::Y1 => beam.r1[1][0],
         other => panic!("unexpected {other:?} in the equations of motion"),
     };
-    let apply = |mx: &Matrix, s: &[f64]| -> Vec<f64> {
-        (0..n)
-            .map(|i| (0..n).map(|j| mx.get(i, j).eval(value) * s[j]).sum())
-            .collect()
-    };
+    let apply = |mx: &Matrix, s: &[f64]| -> Vec<f64> { (0..n).map(|i| (0..n).map(|j| mx.get(i, j).eval(value) * s[j]).sum()).collect() };
     let column = |mx: &Matrix| -> Vec<f64> { mx.entries().iter().map(|p| p.eval(value)).collect() };
     let (td, tdd) = (beam.theta[1], beam.theta[2]);
     let load = if acceleration_form { &e.load_accel } else { &e.eom.load };
@@ -909,32 +793,18 @@ fn lagrange_check(e: &Element, seed: u64, acceleration_form: bool) -> f64 {
         ("inertia M_D s''", apply(&e.eom.mass, &s2)),
         ("gyroscopic G s'", apply(&e.eom.gyroscopic, &s1)),
         ("elastic K s", apply(&e.integrals.k, &s0)),
-        (
-            "centrifugal",
-            apply(&e.centrifugal, &s0).iter().map(|x| td * td * x).collect(),
-        ),
-        (
-            "tangential",
-            apply(&e.tangential, &s0).iter().map(|x| tdd * x).collect(),
-        ),
+        ("centrifugal", apply(&e.centrifugal, &s0).iter().map(|x| td * td * x).collect()),
+        ("tangential", apply(&e.tangential, &s0).iter().map(|x| tdd * x).collect()),
         ("-Q", column(load).iter().map(|x| -x).collect()),
         ("-Q_gravity", column(&e.eom.gravity_load).iter().map(|x| -x).collect()),
     ];
     let norm = |x: &[f64]| x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let scale = parts.iter().map(|(_, p)| norm(p)).fold(0.0, f64::max);
     for (name, p) in &parts {
-        assert!(
-            norm(p) > 1e-4 * scale,
-            "{}: seed {seed}: part {name} is negligible in this draw",
-            e.name()
-        );
+        assert!(norm(p) > 1e-4 * scale, "{}: seed {seed}: part {name} is negligible in this draw", e.name());
     }
     // The whole equation as the runtime uses it: K_D itself, not its parts.
-    let (mass, gyro, kd) = (
-        apply(&e.eom.mass, &s2),
-        apply(&e.eom.gyroscopic, &s1),
-        apply(&e.eom.dynamic_stiffness, &s0),
-    );
+    let (mass, gyro, kd) = (apply(&e.eom.mass, &s2), apply(&e.eom.gyroscopic, &s1), apply(&e.eom.dynamic_stiffness, &s0));
     let (q, qg) = (column(load), column(&e.eom.gravity_load));
     let exact: Vec<f64> = (0..n).map(|i| mass[i] + gyro[i] + kd[i] - q[i] - qg[i]).collect();
     let err = (0..n).map(|i| (exact[i] - numeric[i]).abs()).fold(0.0, f64::max) / scale;

@@ -69,7 +69,13 @@ fn full_model_373rpm() {
             println!(
                 "case 1 {method:>17} step {:>5.2} deg: steady after {:>2} rev, {:.2} s; peak bending coupler {:7.1}, output {:7.1} microstrain, \
                  {worst:.2e} from the thesis step's (tolerance {tol:.2e}); kappa(S) {:.2e} assembled, {:.2e} equilibrated",
-                s.integrator.step_deg, r.result.steady_after, r.seconds, peaks[1] * 1e6, peaks[2] * 1e6, c.assembled, c.equilibrated
+                s.integrator.step_deg,
+                r.result.steady_after,
+                r.seconds,
+                peaks[1] * 1e6,
+                peaks[2] * 1e6,
+                c.assembled,
+                c.equilibrated
             );
             assert!(worst <= tol.max(1e-12), "{method} at {} deg: {worst:e} > {tol:e}", s.integrator.step_deg);
             let changes = &r.result.changes;
@@ -161,12 +167,19 @@ fn stiffness_ratio_up_to_1e4() {
             println!(
                 "case 2 {method:>17} R = {ratio:8.1} (mechanism's f_a/f_b >= {mechanism_ratio:8.1}): steady after {} rev; peaks/s coupler {:.2}, output {:.2} \
                  microstrain; {difference:.3e} from the condensed model; kappa(S) {:.2e} assembled, {:.2e} equilibrated",
-                f.result.steady_after, pf[1] / s * 1e6, pf[2] / s * 1e6, cond.assembled, cond.equilibrated
+                f.result.steady_after,
+                pf[1] / s * 1e6,
+                pf[2] / s * 1e6,
+                cond.assembled,
+                cond.equilibrated
             );
             f.assert_outputs_finite(&full, &format!("ratio-{method}-{ratio}"));
             let base: &mut (f64, f64) = base_difference.get_or_insert((difference, ratio));
             let predicted = base.0 * (base.1 / ratio).powi(2);
-            assert!(difference <= 2.0 * predicted + 1e-9, "{method} at R = {ratio}: {difference:e}, predicted {predicted:e}");
+            assert!(
+                difference <= 2.0 * predicted + 1e-9,
+                "{method} at R = {ratio}: {difference:e}, predicted {predicted:e}"
+            );
         }
     }
 
@@ -215,7 +228,12 @@ fn near_toggle_and_dead_centre() {
     println!(
         "case 3 near toggle: min transmission angle {mu:.3} deg; loop-closure residual <= {worst:.2e}; steady after {} rev; peak bending coupler {:.1}, \
          output {:.1} microstrain (generalized-alpha {:.1}, {:.1}); deflection up to {:.2} % of a link",
-        r.result.steady_after, peaks[1] * 1e6, peaks[2] * 1e6, gp[1] * 1e6, gp[2] * 1e6, 100.0 * max_deflection
+        r.result.steady_after,
+        peaks[1] * 1e6,
+        peaks[2] * 1e6,
+        gp[1] * 1e6,
+        gp[2] * 1e6,
+        100.0 * max_deflection
     );
     assert!(worst < 1e-10, "{worst:e}");
     for j in 1..3 {
@@ -227,7 +245,10 @@ fn near_toggle_and_dead_centre() {
     let dead = scene("dead-centre");
     let err = System::new(&dead).err().expect("a change-point linkage was accepted");
     println!("case 3 dead centre: {err}");
-    assert!(matches!(err, ked_runtime::simulate::RunError::Kinematics(KinematicsError::DeadCentre { angle_deg, .. }) if angle_deg == 180.0), "{err}");
+    assert!(
+        matches!(err, ked_runtime::simulate::RunError::Kinematics(KinematicsError::DeadCentre { angle_deg, .. }) if angle_deg == 180.0),
+        "{err}"
+    );
     assert!(err.to_string().contains("dead centre at crank angle 180.000000°"));
     let mech = ked_runtime::simulate::mechanism(&dead).unwrap();
     let at = mech.solve(CrankState::new(std::f64::consts::PI, 1.0, 0.0));
@@ -281,9 +302,18 @@ fn near_resonance() {
             let summary = ked_runtime::outputs::summary_json(
                 &run.sys,
                 &run.result,
-                &ked_runtime::outputs::RunInfo { scene_file: "near-resonance", scene: &s, wall_seconds: 0.0, integrator: "", warnings: vec![] },
+                &ked_runtime::outputs::RunInfo {
+                    scene_file: "near-resonance",
+                    scene: &s,
+                    wall_seconds: 0.0,
+                    integrator: "",
+                    warnings: vec![],
+                },
             );
-            let reported = summary["peak_strains"]["output"]["bending_ustrain_max"].as_f64().unwrap().max(-summary["peak_strains"]["output"]["bending_ustrain_min"].as_f64().unwrap());
+            let reported = summary["peak_strains"]["output"]["bending_ustrain_max"]
+                .as_f64()
+                .unwrap()
+                .max(-summary["peak_strains"]["output"]["bending_ustrain_min"].as_f64().unwrap());
             assert!((reported - peak * 1e6).abs() < 1e-6 * reported);
         }
         curve.push((factor, r_eff, a, peak, run.result.steady_after));
@@ -375,7 +405,10 @@ fn long_run_1000_revolutions() {
     sys.evaluate(period * 30.0 / 360.0, &mut ls).unwrap();
     let (mass, stiffness) = (ls.mass.clone(), (&ls.stiffness + ls.stiffness.transpose()) * 0.5);
     let x0 = stiffness.clone().lu().solve(&ls.force).unwrap();
-    let mut frozen = Frozen { mass: mass.clone(), stiffness: stiffness.clone() };
+    let mut frozen = Frozen {
+        mass: mass.clone(),
+        stiffness: stiffness.clone(),
+    };
     let energy = |s: &State| 0.5 * s.v.dot(&(&mass * &s.v)) + 0.5 * s.x.dot(&(&stiffness * &s.x));
     let h = period / 2250.0;
     let omega_max = frequencies(&mut sys, period * 30.0 / 360.0).last().copied().unwrap() * std::f64::consts::TAU;
@@ -393,7 +426,10 @@ fn long_run_1000_revolutions() {
             last = energy(&state) / e0 - 1.0;
             worst = worst.max(last.abs());
         }
-        println!("case 5 conservative model, {name}: {steps} steps of omega_max h = {:.2}: energy error at most {worst:.2e}, at the end {last:.2e}", omega_max * h);
+        println!(
+            "case 5 conservative model, {name}: {steps} steps of omega_max h = {:.2}: energy error at most {worst:.2e}, at the end {last:.2e}",
+            omega_max * h
+        );
         if name == "newmark" {
             assert!(worst < 1e-10, "{worst:e}");
         } else {
@@ -436,7 +472,13 @@ fn fine_meshes() {
             "case 6 {element:>7}, 32 elements per link, {n} DOFs: kappa(S) at crank angle 0 {assembled:.2e} assembled, {equilibrated:.2e} equilibrated \
              (spectral bound 1 + (omega_max h/2)^2 = {spectral:.2e}); over the run {:.2e} / {:.2e}; steady after {} rev, {:.2} s; \
              peaks input {:.1}, coupler {:.1}, output {:.1} microstrain",
-            c.assembled, c.equilibrated, r.result.steady_after, r.seconds, p[0] * 1e6, p[1] * 1e6, p[2] * 1e6
+            c.assembled,
+            c.equilibrated,
+            r.result.steady_after,
+            r.seconds,
+            p[0] * 1e6,
+            p[1] * 1e6,
+            p[2] * 1e6
         );
         assert!(equilibrated < 4.0 * spectral, "{element}: {equilibrated:e} vs {spectral:e}");
         assert!(c.equilibrated < 4.0 * spectral);
@@ -444,10 +486,19 @@ fn fine_meshes() {
         peaks.push((element, assembled / equilibrated, p));
     }
     // The grading grows with the order: w″ and w‴ add powers of h.
-    assert!(peaks[0].1 > 1e2 && peaks[1].1 > 1e2 * peaks[0].1 && peaks[2].1 > 1e2 * peaks[1].1, "{:?}", peaks.iter().map(|p| p.1).collect::<Vec<_>>());
+    assert!(
+        peaks[0].1 > 1e2 && peaks[1].1 > 1e2 * peaks[0].1 && peaks[2].1 > 1e2 * peaks[1].1,
+        "{:?}",
+        peaks.iter().map(|p| p.1).collect::<Vec<_>>()
+    );
     for (element, _, p) in &peaks[..2] {
         for j in 0..3 {
-            assert!((p[j] / peaks[2].2[j] - 1.0).abs() < 1e-3, "{element} link {j}: {} vs septic {}", p[j], peaks[2].2[j]);
+            assert!(
+                (p[j] / peaks[2].2[j] - 1.0).abs() < 1e-3,
+                "{element} link {j}: {} vs septic {}",
+                p[j],
+                peaks[2].2[j]
+            );
         }
     }
 }
@@ -479,7 +530,9 @@ fn units_invariance() {
     let runs: Vec<(Run, f64)> = [&si, &inch, &similar]
         .into_iter()
         .map(|s| {
-            let ked_runtime::scene::MechanismSpec::Fourbar { ground, .. } = &s.mechanism else { unreachable!() };
+            let ked_runtime::scene::MechanismSpec::Fourbar { ground, .. } = &s.mechanism else {
+                unreachable!()
+            };
             (run_ok(s), ground.0)
         })
         .collect();
@@ -506,7 +559,9 @@ fn units_invariance() {
         let worst = values.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale;
         println!(
             "case 7 {name} against SI: {} dimensionless values, largest difference {worst:.2e} of the largest value; steady after {} rev as in SI ({})",
-            values.len(), run.0.result.steady_after, runs[0].0.result.steady_after
+            values.len(),
+            run.0.result.steady_after,
+            runs[0].0.result.steady_after
         );
         assert!(worst < 1e-9, "{name}: {worst:e}");
         assert_eq!(run.0.result.steady_after, runs[0].0.result.steady_after);
@@ -563,7 +618,10 @@ fn spin_up_beam_diverges_without_geometric_stiffening() {
     let omega1_beam = spin(&sys, final_speed)[0].first_bending;
     let err = ked_runtime::simulate::check_stiffness(&mut sys, 72).unwrap_err();
     println!("case 8 at the final 6 rad/s: {err}");
-    assert!(err.to_string().contains("negative mode") && err.to_string().contains("geometric stiffening"), "{err}");
+    assert!(
+        err.to_string().contains("negative mode") && err.to_string().contains("geometric stiffening"),
+        "{err}"
+    );
     let mut slow = beam.clone();
     slow.drive.speed.0 = 1.5;
     let warnings = spin_warnings(&System::new(&slow).unwrap(), 1.5);
@@ -585,7 +643,15 @@ fn spin_up_beam_diverges_without_geometric_stiffening() {
         let sys = System::new(&beam).unwrap();
         let n = sys.model.dofs;
         let assembled = ked_runtime::assembly::Assembled::new(n);
-        let mut model = SpinUpBeam { sys, drive: SpinUp { start_angle: 0.0, omega: speed, ramp_time: ramp }, assembled };
+        let mut model = SpinUpBeam {
+            sys,
+            drive: SpinUp {
+                start_angle: 0.0,
+                omega: speed,
+                ramp_time: ramp,
+            },
+            assembled,
+        };
         let mut state = State::new(0.0, nalgebra::DVector::zeros(n), nalgebra::DVector::zeros(n));
         let mut newmark = Newmark::average_acceleration(model.dofs());
         newmark.start(&mut model, &mut state).unwrap();
@@ -603,7 +669,10 @@ fn spin_up_beam_diverges_without_geometric_stiffening() {
         let window = |from: f64| history[(from / h) as usize..((from + 1.0) / h) as usize].iter().cloned().fold(0.0, f64::max);
         let peak = history.iter().cloned().fold(0.0, f64::max);
         if speed < omega1 {
-            println!("case 8 spin-up to {speed} rad/s (below omega1): tip deflection at most {peak:.4} m, in the last second {:.4} m", window(end - 1.0));
+            println!(
+                "case 8 spin-up to {speed} rad/s (below omega1): tip deflection at most {peak:.4} m, in the last second {:.4} m",
+                window(end - 1.0)
+            );
             assert!(peak > previous_peak, "the peak did not grow with the speed");
             assert!(peak < 1.0);
             previous_peak = peak;

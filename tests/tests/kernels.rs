@@ -15,9 +15,9 @@ use std::sync::OnceLock;
 
 use ked_codegen::emit::{blocks, Block};
 use ked_codegen::poly::{rational_to_f64, Poly, Var};
+use ked_codegen::{derive, Element, ElementSpec};
 use num_rational::BigRational;
 use num_traits::Zero;
-use ked_codegen::{derive, Element, ElementSpec};
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use quote::ToTokens;
@@ -99,14 +99,20 @@ fn macro_quintic() -> Kernels {
 fn exact(spec: ElementSpec) -> &'static (Element, Vec<Block>) {
     static CACHE: OnceLock<Vec<(Element, Vec<Block>)>> = OnceLock::new();
     let all = CACHE.get_or_init(|| {
-        [ElementSpec::CUBIC, ElementSpec::QUINTIC, ElementSpec::SEPTIC, ElementSpec::new(4, 0).unwrap(), ElementSpec::new(2, 1).unwrap()]
-            .into_iter()
-            .map(|s| {
-                let e = derive(s).unwrap_or_else(|err| panic!("derive {}: {err}", s.name()));
-                let b = blocks(&e);
-                (e, b)
-            })
-            .collect()
+        [
+            ElementSpec::CUBIC,
+            ElementSpec::QUINTIC,
+            ElementSpec::SEPTIC,
+            ElementSpec::new(4, 0).unwrap(),
+            ElementSpec::new(2, 1).unwrap(),
+        ]
+        .into_iter()
+        .map(|s| {
+            let e = derive(s).unwrap_or_else(|err| panic!("derive {}: {err}", s.name()));
+            let b = blocks(&e);
+            (e, b)
+        })
+        .collect()
     });
     all.iter().find(|(e, _)| e.spec == spec).expect("spec derived")
 }
@@ -123,7 +129,9 @@ fn macro_quintic_items() -> Vec<syn::Item> {
         module = macro_quintic
     ))
     .expect("the expansion parses");
-    let [syn::Item::Mod(module)] = expanded.items.as_slice() else { panic!("the expansion is one module") };
+    let [syn::Item::Mod(module)] = expanded.items.as_slice() else {
+        panic!("the expansion is one module")
+    };
     assert_eq!(module.ident, "macro_quintic");
     assert!(matches!(module.vis, syn::Visibility::Public(_)));
     module.content.as_ref().expect("an inline module").1.clone()
@@ -169,7 +177,13 @@ fn assert_same_tokens(what: &str, a: proc_macro2::TokenStream, b: proc_macro2::T
     flat_tokens(b, &mut y);
     if let Some(i) = (0..x.len().max(y.len())).find(|&i| x.get(i) != y.get(i)) {
         let around = |v: &[String]| v[i.saturating_sub(8)..(i + 8).min(v.len())].join(" ");
-        panic!("{what}: first difference at token {i} of {}/{}:\n  macro: {}\n  other: {}", x.len(), y.len(), around(&x), around(&y));
+        panic!(
+            "{what}: first difference at token {i} of {}/{}:\n  macro: {}\n  other: {}",
+            x.len(),
+            y.len(),
+            around(&x),
+            around(&y)
+        );
     }
     assert!(x.len() > 1000, "{what}: a whole module of tokens");
 }
@@ -189,10 +203,16 @@ fn macro_quintic_is_the_checked_in_quintic_token_for_token() {
 
 #[test]
 fn macro_quintic_formats_to_the_checked_in_file_byte_for_byte() {
-    let text = prettyplease::unparse(&syn::File { shebang: None, attrs: Vec::new(), items: macro_quintic_items() });
+    let text = prettyplease::unparse(&syn::File {
+        shebang: None,
+        attrs: Vec::new(),
+        items: macro_quintic_items(),
+    });
     // The file is a `//` header, a blank line, and the formatted items.
     let body = CHECKED_IN_QUINTIC.split_once("\n\n").expect("a header").1;
-    assert!(CHECKED_IN_QUINTIC[..CHECKED_IN_QUINTIC.len() - body.len()].lines().all(|l| l.is_empty() || l.starts_with("// ")));
+    assert!(CHECKED_IN_QUINTIC[..CHECKED_IN_QUINTIC.len() - body.len()]
+        .lines()
+        .all(|l| l.is_empty() || l.starts_with("// ")));
     if text != body {
         let line = text.lines().zip(body.lines()).position(|(a, b)| a != b).unwrap_or(0);
         panic!(
@@ -319,31 +339,38 @@ fn log_uniform(lo: f64, hi: f64, signed: bool) -> impl Strategy<Value = f64> {
 
 fn params() -> impl Strategy<Value = Params> {
     (
-        (log_uniform(-3.0, 2.0, false), log_uniform(-2.0, 3.0, false), log_uniform(2.0, 10.0, false), log_uniform(-2.0, 7.0, false)),
+        (
+            log_uniform(-3.0, 2.0, false),
+            log_uniform(-2.0, 3.0, false),
+            log_uniform(2.0, 10.0, false),
+            log_uniform(-2.0, 7.0, false),
+        ),
         (log_uniform(-3.0, 4.0, true), log_uniform(-3.0, 6.0, true), 0.0..std::f64::consts::TAU),
         (-100.0..100.0f64, -100.0..100.0f64, -1e4..1e4f64, -1e4..1e4f64, -1e4..1e4f64, -1e4..1e4f64),
         (-20.0..20.0f64, -20.0..20.0f64, 0.0..=1.0f64),
         (log_uniform(-3.0, 5.0, true), log_uniform(-3.0, 5.0, true), log_uniform(-3.0, 5.0, true)),
     )
-        .prop_map(|((l, m, ea, ei), (thetadot, thetaddot, theta), (x1dot, y1dot, x1ddot, y1ddot, ax1, ay1), (gx, gy, xi), (p0, p1, p2))| Params {
-            l,
-            m,
-            ea,
-            ei,
-            thetadot,
-            thetaddot,
-            theta,
-            x1dot,
-            y1dot,
-            x1ddot,
-            y1ddot,
-            ax1,
-            ay1,
-            gx,
-            gy,
-            p: [p0, p1, p2],
-            xi,
-        })
+        .prop_map(
+            |((l, m, ea, ei), (thetadot, thetaddot, theta), (x1dot, y1dot, x1ddot, y1ddot, ax1, ay1), (gx, gy, xi), (p0, p1, p2))| Params {
+                l,
+                m,
+                ea,
+                ei,
+                thetadot,
+                thetaddot,
+                theta,
+                x1dot,
+                y1dot,
+                x1ddot,
+                y1ddot,
+                ax1,
+                ay1,
+                gx,
+                gy,
+                p: [p0, p1, p2],
+                xi,
+            },
+        )
 }
 
 // ---------------------------------------------------------------------------------------
@@ -365,7 +392,11 @@ struct Worst {
 /// Σ |term| of `p` at the inputs: the size of what the monomial form of `p` adds up.
 fn term_sum(p: &Poly, params: &Params) -> f64 {
     p.terms()
-        .map(|(m, c)| m.factors().iter().fold(rational_to_f64(c).abs(), |t, &(v, e)| t * params.value(v).abs().powi(e)))
+        .map(|(m, c)| {
+            m.factors()
+                .iter()
+                .fold(rational_to_f64(c).abs(), |t, &(v, e)| t * params.value(v).abs().powi(e))
+        })
         .sum()
 }
 
@@ -391,7 +422,12 @@ fn check_module(k: &Kernels, p: &Params) -> Result<Worst, TestCaseError> {
         for (idx, (e, (&w, &got))) in block.value.entries().iter().zip(want.iter().zip(&out)).enumerate() {
             let (i, j) = (idx / cols, idx % cols);
             if e.is_zero() {
-                prop_assert!(got.to_bits() == 0, "{}::{}[{i}][{j}] is exactly 0 but the kernel gave {got:e}", k.module, &block.name);
+                prop_assert!(
+                    got.to_bits() == 0,
+                    "{}::{}[{i}][{j}] is exactly 0 but the kernel gave {got:e}",
+                    k.module,
+                    &block.name
+                );
                 continue;
             }
             let scale = if interpolation { largest.max(term_sum(e, p)) } else { largest };
@@ -413,13 +449,22 @@ fn check_module(k: &Kernels, p: &Params) -> Result<Worst, TestCaseError> {
             }
         }
         // Nothing outside the block was written.
-        prop_assert!(out[rows * cols..].iter().all(|x| x.is_nan()), "{}::{} wrote past its block", k.module, &block.name);
+        prop_assert!(
+            out[rows * cols..].iter().all(|x| x.is_nan()),
+            "{}::{} wrote past its block",
+            k.module,
+            &block.name
+        );
     }
     Ok(worst)
 }
 
 fn config(cases: u32) -> ProptestConfig {
-    ProptestConfig { cases, failure_persistence: None, ..ProptestConfig::default() }
+    ProptestConfig {
+        cases,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    }
 }
 
 proptest! {

@@ -86,10 +86,10 @@ fn errata_are_well_formed() {
         );
         if let Some(r) = &e.repeats {
             let (eq, entry) = r.split_once(": ").unwrap_or_else(|| panic!("repeats '{r}': want 'EQUATION: ENTRY'"));
-            let first =
-                errata().iter().find(|f| f.equation == eq && f.entry == entry && f.repeats.is_none()).unwrap_or_else(
-                    || panic!("erratum {} '{}' repeats '{r}', which is not an erratum", e.equation, e.entry),
-                );
+            let first = errata()
+                .iter()
+                .find(|f| f.equation == eq && f.entry == entry && f.repeats.is_none())
+                .unwrap_or_else(|| panic!("erratum {} '{}' repeats '{r}', which is not an erratum", e.equation, e.entry));
             assert_eq!(
                 first.kind, e.kind,
                 "erratum {} '{}': kind differs from the fault it repeats",
@@ -140,8 +140,7 @@ fn summary() -> String {
         *by_kind.entry(e.kind).or_default() += 1;
         *by_equation.entry(&e.equation).or_default().entry(e.kind).or_default() += 1;
     }
-    let counts =
-        |m: &BTreeMap<Kind, usize>| m.iter().map(|(k, n)| format!("{} {n}", k.name())).collect::<Vec<_>>().join(", ");
+    let counts = |m: &BTreeMap<Kind, usize>| m.iter().map(|(k, n)| format!("{} {n}", k.name())).collect::<Vec<_>>().join(", ");
     writeln!(out, "{} errata: {}", all.len(), counts(&by_kind)).unwrap();
     let mut distinct: BTreeMap<Kind, usize> = BTreeMap::new();
     for e in all.iter().filter(|e| e.repeats.is_none()) {
@@ -266,7 +265,10 @@ fn fake(equation: &str, entry: &str, printed: &str, derived: &str) -> Erratum {
 
 #[test]
 fn a_wrong_printed_entry_without_erratum_fails() {
-    let mut f = PrintedFile { stem: "test".into(), printed: file("B.16-G").printed.clone() };
+    let mut f = PrintedFile {
+        stem: "test".into(),
+        printed: file("B.16-G").printed.clone(),
+    };
     f.printed.vector.as_mut().unwrap()[2] = "L^2/12".into();
     let a = audit_with(&f, &[], &[]);
     assert_eq!(a.failures.len(), 1, "{:?}", a.failures);
@@ -293,7 +295,10 @@ fn an_erratum_on_an_agreeing_entry_fails() {
 fn constant_corrections_apply_before_the_comparison() {
     // [A_D] of (F.3) with its legend constant B misprinted: every entry using B disagrees,
     // one constant erratum explains them all, and a stale constant erratum is caught.
-    let mut f = PrintedFile { stem: "test".into(), printed: file("F.3-A_D").printed.clone() };
+    let mut f = PrintedFile {
+        stem: "test".into(),
+        printed: file("F.3-A_D").printed.clone(),
+    };
     assert!(audit_with(&f, &[], &[]).failures.is_empty());
     f.printed.constants.insert("B".into(), "(13*L^2/201)*m".into());
     assert_eq!(audit_with(&f, &[], &[]).failures.len(), 4);
@@ -313,8 +318,7 @@ fn term_errata_must_account_for_the_whole_entry() {
         fake("D.16-D.22", "entry 6, term q7*q7", "-3840*q7*q7/L^6", "-3840*q4*q7/L^6"),
         fake("D.16-D.22", "entry 6, term q8*q7", "41760*q8*q7/L^8", "41760*q6*q7/L^8"),
     ];
-    let mine: Vec<usize> =
-        audit::errata_of(f).into_iter().filter(|&k| errata()[k].entry.starts_with("entry 6")).collect();
+    let mine: Vec<usize> = audit::errata_of(f).into_iter().filter(|&k| errata()[k].entry.starts_with("entry 6")).collect();
     assert_eq!(mine.len(), 2, "the errata of D5");
     let d5 = |a: &audit::FileAudit| a.failures.iter().filter(|m| m.contains("entry 6")).count();
     assert_eq!(d5(&audit_with(f, &[0, 1], &e)), 0);

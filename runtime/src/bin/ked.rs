@@ -299,7 +299,12 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<ExitCode, String> {
     match cli.command {
-        Command::Derive { element, continuity, axial_continuity, format } => {
+        Command::Derive {
+            element,
+            continuity,
+            axial_continuity,
+            format,
+        } => {
             let spec = match continuity {
                 Some(k) => ElementSpec::new(k, axial_continuity)?,
                 None => ElementSpec::new(element.spec().continuity, axial_continuity)?,
@@ -314,14 +319,45 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Generate { check, dir, costs } => generate(check, &dir, costs),
-        Command::Run { scene, out, integrator, step_deg, max_revolutions, quiet } => {
-            run_scene(&scene, &out, integrator, step_deg, max_revolutions, quiet)
-        }
+        Command::Run {
+            scene,
+            out,
+            integrator,
+            step_deg,
+            max_revolutions,
+            quiet,
+        } => run_scene(&scene, &out, integrator, step_deg, max_revolutions, quiet),
         Command::Kernel { element, block, frame, set } => kernel(element, block, frame, &set),
         Command::Effects { scene } => effects(&scene),
         Command::BenchEffects { scene, batches } => bench_effects(&scene, batches),
-        Command::Synth { case, oscillation, phi4, mu1, theta1, theta3, ground, mu_bounds, optimise, scene_out, template, chart_dir } => {
-            let args = ked_runtime::synthesis::cli::SynthArgs { case, oscillation, phi4, mu1, theta1, theta3, ground, mu_bounds, optimise, scene_out, template, chart_dir };
+        Command::Synth {
+            case,
+            oscillation,
+            phi4,
+            mu1,
+            theta1,
+            theta3,
+            ground,
+            mu_bounds,
+            optimise,
+            scene_out,
+            template,
+            chart_dir,
+        } => {
+            let args = ked_runtime::synthesis::cli::SynthArgs {
+                case,
+                oscillation,
+                phi4,
+                mu1,
+                theta1,
+                theta3,
+                ground,
+                mu_bounds,
+                optimise,
+                scene_out,
+                template,
+                chart_dir,
+            };
             ked_runtime::synthesis::cli::run(&args).map(|report| {
                 print!("{report}");
                 ExitCode::SUCCESS
@@ -331,22 +367,40 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             let file = scene.display().to_string();
             let scene = ked_runtime::scene::Scene::load(&scene).map_err(|e| e.to_string())?;
             let s = ked_runtime::transient::write_transient(&scene, duration, &out).map_err(|e| format!("{file}: {e}"))?;
-            println!("{file}: {} steps over {duration} s; largest |tip deflection| per link, m (over the run / at full speed):", s.steps);
+            println!(
+                "{file}: {} steps over {duration} s; largest |tip deflection| per link, m (over the run / at full speed):",
+                s.steps
+            );
             for ((name, p), q) in s.links.iter().zip(&s.peak).zip(&s.peak_at_speed) {
                 println!("{name:>8}: {p:.4e} / {q:.4e}");
             }
             println!("results in {}", out.display());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Forces { scene, elements_per_link, step_deg, out } => {
+        Command::Forces {
+            scene,
+            elements_per_link,
+            step_deg,
+            out,
+        } => {
             let file = scene.display().to_string();
             let scene = ked_runtime::scene::Scene::load(&scene).map_err(|e| e.to_string())?;
             let peak = ked_runtime::rigid_fe::write_forces(&scene, elements_per_link, step_deg, &out).map_err(|e| format!("{file}: {e}"))?;
-            println!("{file}: {elements_per_link} rigid element(s) per link, peak input torque {peak:.4} N·m; results in {}", out.display());
+            println!(
+                "{file}: {elements_per_link} rigid element(s) per link, peak input torque {peak:.4} N·m; results in {}",
+                out.display()
+            );
             Ok(ExitCode::SUCCESS)
         }
         Command::Modes { scene, out, step_deg, count } => modes(&scene, &out, step_deg, count),
-        Command::Study { scene, out, quick, repeats, threads, elements } => study(&scene, &out, quick, repeats, threads, elements),
+        Command::Study {
+            scene,
+            out,
+            quick,
+            repeats,
+            threads,
+            elements,
+        } => study(&scene, &out, quick, repeats, threads, elements),
     }
 }
 
@@ -368,7 +422,15 @@ fn bench_effects(path: &std::path::Path, batches: usize) -> Result<ExitCode, Str
     for r in rows {
         let off = r.off.last().map_or("(none: all on)".to_string(), |e| format!("+ `{}`", e.name()));
         let on: Vec<&str> = r.on.iter().map(|e| e.name()).collect();
-        println!("| {off} | {} | {:.2} |", if on.is_empty() { "(none: M and elastic K only)".to_string() } else { on.join(", ") }, 1e6 * r.seconds);
+        println!(
+            "| {off} | {} | {:.2} |",
+            if on.is_empty() {
+                "(none: M and elastic K only)".to_string()
+            } else {
+                on.join(", ")
+            },
+            1e6 * r.seconds
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -379,7 +441,10 @@ fn generate(check: bool, dir: &std::path::Path, costs: bool) -> Result<ExitCode,
         let (_, table) = kernel_crate()?;
         println!("element,block,nonzeros,distinct,multiplications,additions,divisions");
         for (element, block, c) in table {
-            println!("{element},{block},{},{},{},{},{}", c.nonzeros, c.distinct, c.multiplications, c.additions, c.divisions);
+            println!(
+                "{element},{block},{},{},{},{},{}",
+                c.nonzeros, c.distinct, c.multiplications, c.additions, c.divisions
+            );
         }
     }
     if check {
@@ -400,7 +465,21 @@ fn generate(check: bool, dir: &std::path::Path, costs: bool) -> Result<ExitCode,
 }
 
 /// Symbols `ked kernel --set` accepts.
-const INPUTS: [&str; 13] = ["L", "m", "EA", "EI", "thetadot", "thetaddot", "theta", "x1dot", "y1dot", "x1ddot", "y1ddot", "gX", "gY"];
+const INPUTS: [&str; 13] = [
+    "L",
+    "m",
+    "EA",
+    "EI",
+    "thetadot",
+    "thetaddot",
+    "theta",
+    "x1dot",
+    "y1dot",
+    "x1ddot",
+    "y1ddot",
+    "gX",
+    "gY",
+];
 
 fn kernel(element: ElementName, block: BlockName, frame: Frame, set: &str) -> Result<ExitCode, String> {
     let mut values = std::collections::BTreeMap::new();
@@ -446,7 +525,14 @@ fn kernel(element: ElementName, block: BlockName, frame: Frame, set: &str) -> Re
     let values_json: serde_json::Value = if cols == 1 {
         out[..rows].iter().map(|&v| serde_json::Value::from(v + 0.0)).collect()
     } else {
-        (0..rows).map(|i| out[i * cols..(i + 1) * cols].iter().map(|&v| serde_json::Value::from(v + 0.0)).collect::<serde_json::Value>()).collect()
+        (0..rows)
+            .map(|i| {
+                out[i * cols..(i + 1) * cols]
+                    .iter()
+                    .map(|&v| serde_json::Value::from(v + 0.0))
+                    .collect::<serde_json::Value>()
+            })
+            .collect()
     };
     let report = serde_json::json!({
         "element": element.spec().name(),
@@ -518,13 +604,23 @@ fn run_scene(
         ));
     }
     if let Some(yield_strain) = scene.material.yield_strain {
-        let peak = result.samples.iter().flat_map(|s| s.strains.iter().map(|(b, a)| b.abs() + a.abs())).fold(0.0, f64::max);
+        let peak = result
+            .samples
+            .iter()
+            .flat_map(|s| s.strains.iter().map(|(b, a)| b.abs() + a.abs()))
+            .fold(0.0, f64::max);
         if peak > yield_strain {
             warnings.push(format!("the strain reaches {peak:.3e}, above the yield strain {yield_strain:.3e} of the scene"));
         }
     }
     let name = ked_runtime::simulate::integrator_name(&scene.integrator);
-    let info = ked_runtime::outputs::RunInfo { scene_file: &file, scene: &scene, wall_seconds: wall, integrator: &name, warnings: warnings.clone() };
+    let info = ked_runtime::outputs::RunInfo {
+        scene_file: &file,
+        scene: &scene,
+        wall_seconds: wall,
+        integrator: &name,
+        warnings: warnings.clone(),
+    };
     ked_runtime::outputs::write_all(out, &sys, &result, &info)?;
     for w in &warnings {
         eprintln!("ked: warning: {w}");
@@ -560,7 +656,14 @@ fn modes(path: &std::path::Path, out: &std::path::Path, step_deg: f64, count: us
     Ok(ExitCode::SUCCESS)
 }
 
-fn study(path: &std::path::Path, out: &std::path::Path, quick: bool, repeats: usize, threads: Option<usize>, elements: Option<Vec<usize>>) -> Result<ExitCode, String> {
+fn study(
+    path: &std::path::Path,
+    out: &std::path::Path,
+    quick: bool,
+    repeats: usize,
+    threads: Option<usize>,
+    elements: Option<Vec<usize>>,
+) -> Result<ExitCode, String> {
     use ked_runtime::study::{Plan, TARGETS};
     if repeats < 3 {
         return Err(format!("--repeats must be at least 3 for a median (got {repeats})"));

@@ -58,10 +58,7 @@ impl AlphaParameters {
     /// Newmark's method: α_m = α_f = 0. Second order iff γ = ½; unconditionally stable iff
     /// 2β ≥ γ ≥ ½.
     pub fn newmark(beta: f64, gamma: f64) -> Self {
-        assert!(
-            beta.is_finite() && gamma.is_finite(),
-            "Newmark parameters must be finite"
-        );
+        assert!(beta.is_finite() && gamma.is_finite(), "Newmark parameters must be finite");
         AlphaParameters {
             alpha_m: 0.0,
             alpha_f: 0.0,
@@ -85,20 +82,12 @@ impl AlphaParameters {
     /// (J. Appl. Mech. 60:371–375, in the sign convention y_{n+1−α} = (1 − α) y_{n+1} + α y_n). Second order, unconditionally stable; ρ∞ = 1 is
     /// non-dissipative, ρ∞ = 0 annihilates the highest frequencies in one step.
     pub fn chung_hulbert(rho_inf: f64) -> Self {
-        assert!(
-            (0.0..=1.0).contains(&rho_inf),
-            "ρ∞ must lie in [0, 1], got {rho_inf}"
-        );
+        assert!((0.0..=1.0).contains(&rho_inf), "ρ∞ must lie in [0, 1], got {rho_inf}");
         let alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0);
         let alpha_f = rho_inf / (rho_inf + 1.0);
         let gamma = 0.5 - alpha_m + alpha_f;
         let beta = 0.25 * (1.0 - alpha_m + alpha_f).powi(2);
-        AlphaParameters {
-            alpha_m,
-            alpha_f,
-            beta,
-            gamma,
-        }
+        AlphaParameters { alpha_m, alpha_f, beta, gamma }
     }
 }
 
@@ -168,11 +157,7 @@ impl Integrator for GeneralizedAlpha {
     }
 
     /// Computes the consistent a₀ = M⁻¹(f − C v − K x) at `state.t`.
-    fn start(
-        &mut self,
-        dynamics: &mut dyn Dynamics,
-        state: &mut State,
-    ) -> Result<(), IntegratorError> {
+    fn start(&mut self, dynamics: &mut dyn Dynamics, state: &mut State) -> Result<(), IntegratorError> {
         self.resize(dynamics.dofs());
         check_dimensions(dynamics, state, self.sys.dofs());
         self.started = false;
@@ -185,40 +170,18 @@ impl Integrator for GeneralizedAlpha {
     ///
     /// # Panics
     /// Before `start`, or unless `dt` is positive and finite.
-    fn advance(
-        &mut self,
-        dynamics: &mut dyn Dynamics,
-        state: &mut State,
-        dt: f64,
-    ) -> Result<StepStats, IntegratorError> {
+    fn advance(&mut self, dynamics: &mut dyn Dynamics, state: &mut State, dt: f64) -> Result<StepStats, IntegratorError> {
         assert!(self.started, "advance before start");
-        assert!(
-            dt > 0.0 && dt.is_finite(),
-            "the step must be positive and finite, got {dt}"
-        );
+        assert!(dt > 0.0 && dt.is_finite(), "the step must be positive and finite, got {dt}");
         check_dimensions(dynamics, state, self.sys.dofs());
-        let AlphaParameters {
-            alpha_m,
-            alpha_f,
-            beta,
-            gamma,
-        } = self.params;
+        let AlphaParameters { alpha_m, alpha_f, beta, gamma } = self.params;
         let h = dt;
         let t_star = state.t + (1.0 - alpha_f) * h;
         let t_next = state.t + h;
         dynamics.evaluate(t_star, &mut self.sys)?;
 
-        let (cm, cc, ck) = (
-            1.0 - alpha_m,
-            (1.0 - alpha_f) * gamma * h,
-            (1.0 - alpha_f) * beta * h * h,
-        );
-        let LinearSystem {
-            mass,
-            damping,
-            stiffness,
-            ..
-        } = &self.sys;
+        let (cm, cc, ck) = (1.0 - alpha_m, (1.0 - alpha_f) * gamma * h, (1.0 - alpha_f) * beta * h * h);
+        let LinearSystem { mass, damping, stiffness, .. } = &self.sys;
         let mut finite = true;
         for (((s, m), c), k) in self
             .effective
@@ -234,10 +197,7 @@ impl Integrator for GeneralizedAlpha {
         if !finite {
             return Err(IntegratorError::NonFinite { time: t_star });
         }
-        let refactored = self
-            .lu
-            .factor(&self.effective)
-            .map_err(|_| IntegratorError::Singular { time: t_star })?;
+        let refactored = self.lu.factor(&self.effective).map_err(|_| IntegratorError::Singular { time: t_star })?;
 
         let (x, v, a) = (&state.x, &state.v, &state.a);
         // x̃ = x + (1 − α_f)(h v + (½ − β) h² a),  ṽ = v + (1 − α_f)(1 − γ) h a
@@ -261,10 +221,7 @@ impl Integrator for GeneralizedAlpha {
         self.v.copy_from(v);
         self.v.axpy((1.0 - gamma) * h, a, 1.0);
         self.v.axpy(gamma * h, &self.a, 1.0);
-        if !(all_finite(self.x.as_slice())
-            && all_finite(self.v.as_slice())
-            && all_finite(self.a.as_slice()))
-        {
+        if !(all_finite(self.x.as_slice()) && all_finite(self.v.as_slice()) && all_finite(self.a.as_slice())) {
             return Err(IntegratorError::NonFinite { time: t_next });
         }
         std::mem::swap(&mut state.x, &mut self.x);

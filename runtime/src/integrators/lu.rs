@@ -85,7 +85,10 @@ impl Lu {
     /// Storage for n×n matrices, each equilibrated before it is factored (see the module
     /// documentation).
     pub fn equilibrated(n: usize) -> Self {
-        Lu { equilibrate: true, ..Lu::new(n) }
+        Lu {
+            equilibrate: true,
+            ..Lu::new(n)
+        }
     }
 
     /// The diagonal of D in the factorisation of D A D (all ones without equilibration).
@@ -255,19 +258,11 @@ impl Lu {
         let lu = self.lu.as_slice();
         let b = b.as_mut_slice();
         for j in 0..n {
-            let dot: f64 = lu[j * n..j * n + j]
-                .iter()
-                .zip(&b[..j])
-                .map(|(u, z)| u * z)
-                .sum();
+            let dot: f64 = lu[j * n..j * n + j].iter().zip(&b[..j]).map(|(u, z)| u * z).sum();
             b[j] = (b[j] - dot) / lu[j * n + j];
         }
         for j in (0..n).rev() {
-            let dot: f64 = lu[j * n + j + 1..(j + 1) * n]
-                .iter()
-                .zip(&b[j + 1..])
-                .map(|(l, w)| l * w)
-                .sum();
+            let dot: f64 = lu[j * n + j + 1..(j + 1) * n].iter().zip(&b[j + 1..]).map(|(l, w)| l * w).sum();
             b[j] -= dot;
         }
         for (k, &p) in self.pivots.iter().enumerate().rev() {
@@ -341,11 +336,7 @@ impl Lu {
             solve(self, &mut z, true); // z ← A⁻ᵀ sign(A⁻¹x)
             let j = z.iamax();
             // Optimality test: ‖z‖∞ ≤ zᵀx at the current x (a vertex after the first pass).
-            let z_dot_x = if iteration == 0 {
-                z.sum() / n as f64
-            } else {
-                z[last_j]
-            };
+            let z_dot_x = if iteration == 0 { z.sum() / n as f64 } else { z[last_j] };
             if j == last_j || z[j].abs() <= z_dot_x {
                 break;
             }
@@ -355,11 +346,7 @@ impl Lu {
         }
         // Higham's alternating-sign test vector.
         for (i, xi) in x.iter_mut().enumerate() {
-            let magnitude = if n > 1 {
-                1.0 + i as f64 / (n - 1) as f64
-            } else {
-                1.0
-            };
+            let magnitude = if n > 1 { 1.0 + i as f64 / (n - 1) as f64 } else { 1.0 };
             *xi = if i % 2 == 0 { magnitude } else { -magnitude };
         }
         solve(self, &mut x, false);
@@ -490,13 +477,14 @@ fn equilibration(a: &DMatrix<f64>, d: &mut DVector<f64>) {
 
 /// The largest finite |entry| of row i and column i.
 fn line_max(a: &DMatrix<f64>, i: usize) -> f64 {
-    a.row(i).iter().chain(a.column(i).iter()).map(|x| x.abs()).filter(|x| x.is_finite()).fold(0.0, f64::max)
+    a.row(i)
+        .iter()
+        .chain(a.column(i).iter())
+        .map(|x| x.abs())
+        .filter(|x| x.is_finite())
+        .fold(0.0, f64::max)
 }
 
 fn same_bits(a: &DMatrix<f64>, b: &DMatrix<f64>) -> bool {
-    a.shape() == b.shape()
-        && a.as_slice()
-            .iter()
-            .zip(b.as_slice())
-            .all(|(x, y)| x.to_bits() == y.to_bits())
+    a.shape() == b.shape() && a.as_slice().iter().zip(b.as_slice()).all(|(x, y)| x.to_bits() == y.to_bits())
 }

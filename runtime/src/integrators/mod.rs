@@ -68,10 +68,7 @@ impl LinearSystem {
 
     /// Whether every entry of M, C, K and f is finite.
     pub fn is_finite(&self) -> bool {
-        [&self.mass, &self.damping, &self.stiffness]
-            .iter()
-            .all(|m| all_finite(m.as_slice()))
-            && all_finite(self.force.as_slice())
+        [&self.mass, &self.damping, &self.stiffness].iter().all(|m| all_finite(m.as_slice())) && all_finite(self.force.as_slice())
     }
 }
 
@@ -142,18 +139,9 @@ pub trait Integrator {
     /// A short name for reports.
     fn name(&self) -> &'static str;
     /// Prepares for a new run from `state` (e.g. computes a consistent initial acceleration).
-    fn start(
-        &mut self,
-        dynamics: &mut dyn Dynamics,
-        state: &mut State,
-    ) -> Result<(), IntegratorError>;
+    fn start(&mut self, dynamics: &mut dyn Dynamics, state: &mut State) -> Result<(), IntegratorError>;
     /// Advances `state` by `dt` (fixed-step methods: one step; adaptive: as many as needed).
-    fn advance(
-        &mut self,
-        dynamics: &mut dyn Dynamics,
-        state: &mut State,
-        dt: f64,
-    ) -> Result<StepStats, IntegratorError>;
+    fn advance(&mut self, dynamics: &mut dyn Dynamics, state: &mut State, dt: f64) -> Result<StepStats, IntegratorError>;
     /// Estimated condition numbers of the matrix of the last linear solve (the effective
     /// matrix of an implicit method, the mass matrix of an explicit one), as assembled and as
     /// equilibrated; `None` before any factorisation, or for a method that solves nothing.
@@ -182,8 +170,7 @@ pub(crate) fn consistent_acceleration(
     if !sys.is_finite() || !all_finite(state.x.as_slice()) || !all_finite(state.v.as_slice()) {
         return Err(IntegratorError::NonFinite { time });
     }
-    lu.factor(&sys.mass)
-        .map_err(|_| IntegratorError::Singular { time })?;
+    lu.factor(&sys.mass).map_err(|_| IntegratorError::Singular { time })?;
     sys.residual(&state.x, &state.v, r);
     lu.solve_in_place(r);
     if !all_finite(r.as_slice()) {
@@ -195,11 +182,7 @@ pub(crate) fn consistent_acceleration(
 
 /// Panics unless the model, the state and the integrator agree on n.
 pub(crate) fn check_dimensions(dynamics: &dyn Dynamics, state: &State, n: usize) {
-    assert_eq!(
-        dynamics.dofs(),
-        n,
-        "model and integrator disagree on the number of unknowns"
-    );
+    assert_eq!(dynamics.dofs(), n, "model and integrator disagree on the number of unknowns");
     assert!(
         state.x.len() == n && state.v.len() == n && state.a.len() == n,
         "state vectors must have length {n}"

@@ -27,11 +27,7 @@ impl Newmark {
     /// Any β, γ (e.g. β = 0, γ = ½: the explicit central difference method if M is the only
     /// matrix; γ > ½ damps, at the price of first order).
     pub fn new(n: usize, beta: f64, gamma: f64) -> Self {
-        Newmark(GeneralizedAlpha::named(
-            n,
-            AlphaParameters::newmark(beta, gamma),
-            "newmark",
-        ))
+        Newmark(GeneralizedAlpha::named(n, AlphaParameters::newmark(beta, gamma), "newmark"))
     }
 
     pub fn parameters(&self) -> AlphaParameters {
@@ -50,20 +46,11 @@ impl Integrator for Newmark {
         self.0.name()
     }
 
-    fn start(
-        &mut self,
-        dynamics: &mut dyn Dynamics,
-        state: &mut State,
-    ) -> Result<(), IntegratorError> {
+    fn start(&mut self, dynamics: &mut dyn Dynamics, state: &mut State) -> Result<(), IntegratorError> {
         self.0.start(dynamics, state)
     }
 
-    fn advance(
-        &mut self,
-        dynamics: &mut dyn Dynamics,
-        state: &mut State,
-        dt: f64,
-    ) -> Result<StepStats, IntegratorError> {
+    fn advance(&mut self, dynamics: &mut dyn Dynamics, state: &mut State, dt: f64) -> Result<StepStats, IntegratorError> {
         self.0.advance(dynamics, state, dt)
     }
 

@@ -85,9 +85,7 @@ impl Tableau {
     /// last row of A equals b), so its derivative starts the next step.
     pub fn fsal(&self) -> bool {
         let s = self.stages();
-        self.c[s - 1] == 1.0
-            && self.b[s - 1] == 0.0
-            && self.a[s - 1].iter().zip(self.b).all(|(a, b)| a == b)
+        self.c[s - 1] == 1.0 && self.b[s - 1] == 0.0 && self.a[s - 1].iter().zip(self.b).all(|(a, b)| a == b)
     }
 }
 
@@ -100,37 +98,11 @@ pub const DORMAND_PRINCE_54: Tableau = Tableau {
         &[1.0 / 5.0],
         &[3.0 / 40.0, 9.0 / 40.0],
         &[44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0],
-        &[
-            19372.0 / 6561.0,
-            -25360.0 / 2187.0,
-            64448.0 / 6561.0,
-            -212.0 / 729.0,
-        ],
-        &[
-            9017.0 / 3168.0,
-            -355.0 / 33.0,
-            46732.0 / 5247.0,
-            49.0 / 176.0,
-            -5103.0 / 18656.0,
-        ],
-        &[
-            35.0 / 384.0,
-            0.0,
-            500.0 / 1113.0,
-            125.0 / 192.0,
-            -2187.0 / 6784.0,
-            11.0 / 84.0,
-        ],
+        &[19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0],
+        &[9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0],
+        &[35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
     ],
-    b: &[
-        35.0 / 384.0,
-        0.0,
-        500.0 / 1113.0,
-        125.0 / 192.0,
-        -2187.0 / 6784.0,
-        11.0 / 84.0,
-        0.0,
-    ],
+    b: &[35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0],
     b_hat: &[
         5179.0 / 57600.0,
         0.0,
@@ -147,16 +119,7 @@ pub const DORMAND_PRINCE_54: Tableau = Tableau {
 /// Verner 1978, the 6(5) pair of IMSL `DVERK`.
 pub const VERNER_65: Tableau = Tableau {
     name: "verner-6(5)",
-    c: &[
-        0.0,
-        1.0 / 6.0,
-        4.0 / 15.0,
-        2.0 / 3.0,
-        5.0 / 6.0,
-        1.0,
-        1.0 / 15.0,
-        1.0,
-    ],
+    c: &[0.0, 1.0 / 6.0, 4.0 / 15.0, 2.0 / 3.0, 5.0 / 6.0, 1.0, 1.0 / 15.0, 1.0],
     a: &[
         &[],
         &[1.0 / 6.0],
@@ -164,14 +127,7 @@ pub const VERNER_65: Tableau = Tableau {
         &[5.0 / 6.0, -8.0 / 3.0, 5.0 / 2.0],
         &[-165.0 / 64.0, 55.0 / 6.0, -425.0 / 64.0, 85.0 / 96.0],
         &[12.0 / 5.0, -8.0, 4015.0 / 612.0, -11.0 / 36.0, 88.0 / 255.0],
-        &[
-            -8263.0 / 15000.0,
-            124.0 / 75.0,
-            -643.0 / 680.0,
-            -81.0 / 250.0,
-            2484.0 / 10625.0,
-            0.0,
-        ],
+        &[-8263.0 / 15000.0, 124.0 / 75.0, -643.0 / 680.0, -81.0 / 250.0, 2484.0 / 10625.0, 0.0],
         &[
             3501.0 / 1720.0,
             -300.0 / 43.0,
@@ -182,26 +138,8 @@ pub const VERNER_65: Tableau = Tableau {
             3850.0 / 26703.0,
         ],
     ],
-    b: &[
-        3.0 / 40.0,
-        0.0,
-        875.0 / 2244.0,
-        23.0 / 72.0,
-        264.0 / 1955.0,
-        0.0,
-        125.0 / 11592.0,
-        43.0 / 616.0,
-    ],
-    b_hat: &[
-        13.0 / 160.0,
-        0.0,
-        2375.0 / 5984.0,
-        5.0 / 16.0,
-        12.0 / 85.0,
-        3.0 / 44.0,
-        0.0,
-        0.0,
-    ],
+    b: &[3.0 / 40.0, 0.0, 875.0 / 2244.0, 23.0 / 72.0, 264.0 / 1955.0, 0.0, 125.0 / 11592.0, 43.0 / 616.0],
+    b_hat: &[13.0 / 160.0, 0.0, 2375.0 / 5984.0, 5.0 / 16.0, 12.0 / 85.0, 3.0 / 44.0, 0.0, 0.0],
     order: 6,
     embedded_order: 5,
 };
@@ -308,23 +246,11 @@ impl RungeKutta {
 
     pub fn new(n: usize, tableau: &'static Tableau, options: RungeKuttaOptions) -> Self {
         let o = &options;
-        assert!(
-            o.rtol >= 0.0 && o.atol >= 0.0 && o.rtol + o.atol > 0.0,
-            "tolerances must be ≥ 0, not both 0"
-        );
-        assert!(
-            0.0 < o.fac_min && o.fac_min <= 1.0 && o.fac_max >= 1.0,
-            "need 0 < fac_min ≤ 1 ≤ fac_max"
-        );
-        assert!(
-            0.0 < o.safety && o.safety <= 1.0,
-            "safety factor must lie in (0, 1]"
-        );
+        assert!(o.rtol >= 0.0 && o.atol >= 0.0 && o.rtol + o.atol > 0.0, "tolerances must be ≥ 0, not both 0");
+        assert!(0.0 < o.fac_min && o.fac_min <= 1.0 && o.fac_max >= 1.0, "need 0 < fac_min ≤ 1 ≤ fac_max");
+        assert!(0.0 < o.safety && o.safety <= 1.0, "safety factor must lie in (0, 1]");
         assert!(o.max_step > 0.0, "max_step must be positive");
-        assert!(
-            o.adaptive || o.max_step.is_finite(),
-            "fixed steps need a finite max_step"
-        );
+        assert!(o.adaptive || o.max_step.is_finite(), "fixed steps need a finite max_step");
         let s = tableau.stages();
         RungeKutta {
             tableau,
@@ -366,13 +292,7 @@ impl RungeKutta {
 
     /// `out = F(t, y) = [v; M⁻¹(f − C v − K x)]`, evaluating the model unless `sys` is
     /// already at `t` within this step. Returns (evaluations, factorisations) done.
-    fn derivative(
-        &mut self,
-        dynamics: &mut dyn Dynamics,
-        t: f64,
-        y: Which,
-        out: usize,
-    ) -> Result<(usize, usize), IntegratorError> {
+    fn derivative(&mut self, dynamics: &mut dyn Dynamics, t: f64, y: Which, out: usize) -> Result<(usize, usize), IntegratorError> {
         let n = self.sys.dofs();
         let mut evaluations = 0;
         let mut refactored = false;
@@ -383,10 +303,7 @@ impl RungeKutta {
             if !self.sys.is_finite() {
                 return Err(IntegratorError::NonFinite { time: t });
             }
-            refactored = self
-                .lu
-                .factor(&self.sys.mass)
-                .map_err(|_| IntegratorError::Singular { time: t })?;
+            refactored = self.lu.factor(&self.sys.mass).map_err(|_| IntegratorError::Singular { time: t })?;
             self.sys_time = t;
         }
         let y = match y {
@@ -404,13 +321,7 @@ impl RungeKutta {
     }
 
     /// `out = y + h Σⱼ wⱼ kⱼ`.
-    fn combine(
-        y: &DVector<f64>,
-        h: f64,
-        weights: &[f64],
-        k: &[DVector<f64>],
-        out: &mut DVector<f64>,
-    ) {
+    fn combine(y: &DVector<f64>, h: f64, weights: &[f64], k: &[DVector<f64>], out: &mut DVector<f64>) {
         out.copy_from(y);
         for (w, kj) in weights.iter().zip(k) {
             if *w != 0.0 {
@@ -421,13 +332,7 @@ impl RungeKutta {
 
     /// One attempt of a step of size h from (t, self.y) with self.k[0] = F(t, y): fills
     /// `y_new` and returns the scaled error norm (0 when not adaptive) and the work done.
-    fn attempt(
-        &mut self,
-        dynamics: &mut dyn Dynamics,
-        t: f64,
-        h: f64,
-        stats: &mut StepStats,
-    ) -> Result<f64, IntegratorError> {
+    fn attempt(&mut self, dynamics: &mut dyn Dynamics, t: f64, h: f64, stats: &mut StepStats) -> Result<f64, IntegratorError> {
         let tab = self.tableau;
         self.sys_time = f64::NAN;
         for i in 1..tab.stages() {
@@ -472,29 +377,14 @@ impl RungeKutta {
 
     /// Hairer's starting step (Hairer, Nørsett & Wanner I, §II.4): from the scaled norms of y₀, F(t₀, y₀)
     /// and a difference quotient of F, the step whose error would be about 0.01·tolerance.
-    fn starting_step(
-        &mut self,
-        dynamics: &mut dyn Dynamics,
-        t: f64,
-        stats: &mut StepStats,
-    ) -> Result<f64, IntegratorError> {
+    fn starting_step(&mut self, dynamics: &mut dyn Dynamics, t: f64, stats: &mut StepStats) -> Result<f64, IntegratorError> {
         let (atol, rtol) = (self.options.atol, self.options.rtol);
         let len = self.y.len() as f64;
-        let scaled = |v: &DVector<f64>, y: &DVector<f64>| {
-            (v.iter()
-                .zip(y.iter())
-                .map(|(v, y)| (v / (atol + rtol * y.abs())).powi(2))
-                .sum::<f64>()
-                / len)
-                .sqrt()
-        };
+        let scaled =
+            |v: &DVector<f64>, y: &DVector<f64>| (v.iter().zip(y.iter()).map(|(v, y)| (v / (atol + rtol * y.abs())).powi(2)).sum::<f64>() / len).sqrt();
         let d0 = scaled(&self.y, &self.y);
         let d1 = scaled(&self.k[0], &self.y);
-        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        };
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
         let h0 = h0.min(self.options.max_step);
         Self::combine(&self.y, h0, &[1.0], &self.k[..1], &mut self.stage);
         self.sys_time = f64::NAN;
@@ -560,11 +450,7 @@ impl Integrator for RungeKutta {
     }
 
     /// Computes the consistent a₀ = M⁻¹(f − C v − K x) at `state.t`.
-    fn start(
-        &mut self,
-        dynamics: &mut dyn Dynamics,
-        state: &mut State,
-    ) -> Result<(), IntegratorError> {
+    fn start(&mut self, dynamics: &mut dyn Dynamics, state: &mut State) -> Result<(), IntegratorError> {
         let n = dynamics.dofs();
         if self.sys.dofs() != n {
             *self = Self::new(n, self.tableau, self.options);
@@ -583,17 +469,9 @@ impl Integrator for RungeKutta {
     ///
     /// # Panics
     /// Before `start`, or unless `dt` is positive and finite.
-    fn advance(
-        &mut self,
-        dynamics: &mut dyn Dynamics,
-        state: &mut State,
-        dt: f64,
-    ) -> Result<StepStats, IntegratorError> {
+    fn advance(&mut self, dynamics: &mut dyn Dynamics, state: &mut State, dt: f64) -> Result<StepStats, IntegratorError> {
         assert!(self.started, "advance before start");
-        assert!(
-            dt > 0.0 && dt.is_finite(),
-            "the interval must be positive and finite, got {dt}"
-        );
+        assert!(dt > 0.0 && dt.is_finite(), "the interval must be positive and finite, got {dt}");
         let n = self.sys.dofs();
         check_dimensions(dynamics, state, n);
         let o = self.options;
@@ -623,10 +501,7 @@ impl Integrator for RungeKutta {
         let mut done = false;
         while !done {
             if stats.accepted + stats.rejected >= o.max_steps {
-                return Err(IntegratorError::TooManySteps {
-                    time: t,
-                    steps: o.max_steps,
-                });
+                return Err(IntegratorError::TooManySteps { time: t, steps: o.max_steps });
             }
             let natural = h.min(o.max_step);
             // Land on t_end exactly, without leaving a sliver of a step behind.
@@ -663,7 +538,11 @@ impl Integrator for RungeKutta {
                     self.stiff_count += 1;
                     self.non_stiff_count = 0;
                     if self.stiff_count >= o.stiff_steps {
-                        return Err(IntegratorError::Stiff { time: t, steps: self.stiff_count, h_lambda: self.h_lambda });
+                        return Err(IntegratorError::Stiff {
+                            time: t,
+                            steps: self.stiff_count,
+                            h_lambda: self.h_lambda,
+                        });
                     }
                 } else {
                     self.non_stiff_count += 1;
@@ -691,11 +570,7 @@ impl Integrator for RungeKutta {
                     (o.safety * err.powf(-1.0 / (q + 1.0))).clamp(o.fac_min, fac_max)
                 };
                 // A step cut short to land on t_end does not shrink the next one.
-                h = if last {
-                    (h_try * factor).max(natural)
-                } else {
-                    h_try * factor
-                };
+                h = if last { (h_try * factor).max(natural) } else { h_try * factor };
             }
             rejected_last = false;
             t = t_new;

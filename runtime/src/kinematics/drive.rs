@@ -111,7 +111,10 @@ impl AnyDrive {
     pub fn steady(&self) -> ConstantSpeed {
         match self {
             AnyDrive::ConstantSpeed(d) => *d,
-            AnyDrive::SpinUp(d) => ConstantSpeed { start_angle: d.start_angle, omega: d.omega },
+            AnyDrive::SpinUp(d) => ConstantSpeed {
+                start_angle: d.start_angle,
+                omega: d.omega,
+            },
         }
     }
 }
@@ -136,8 +139,7 @@ mod tests {
         let at = stencil(h).map(|dt| d.crank(t + dt));
         let rate = d4(at.map(|s| s.angle - c.angle), h);
         let acc = d4(at.map(|s| s.omega), h);
-        ((rate - c.omega).abs() / (1.0 + c.omega.abs()))
-            .max((acc - c.alpha).abs() / (1.0 + c.alpha.abs()))
+        ((rate - c.omega).abs() / (1.0 + c.omega.abs())).max((acc - c.alpha).abs() / (1.0 + c.alpha.abs()))
     }
 
     #[test]
@@ -181,10 +183,7 @@ mod tests {
         assert_eq!(d.crank(-1.0), CrankState::new(0.25, 0.0, 0.0));
         assert_eq!(d.crank(20.0), CrankState::new(0.25 + 6.0 * 12.5, 6.0, 0.0));
         // An instantaneous start and a NaN time are handled without dividing by zero.
-        let jump = SpinUp {
-            ramp_time: 0.0,
-            ..d
-        };
+        let jump = SpinUp { ramp_time: 0.0, ..d };
         assert_eq!(jump.crank(1.0), CrankState::new(6.25, 6.0, 0.0));
         assert!(!d.crank(f64::NAN).is_finite());
     }
@@ -207,10 +206,7 @@ mod tests {
             }
             .crank(1.0)
         );
-        let d = AnyDrive::ConstantSpeed(ConstantSpeed {
-            start_angle: 0.0,
-            omega: 2.0,
-        });
+        let d = AnyDrive::ConstantSpeed(ConstantSpeed { start_angle: 0.0, omega: 2.0 });
         assert_eq!(d.crank(1.0).angle, 2.0);
     }
 }

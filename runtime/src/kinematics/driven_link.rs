@@ -6,10 +6,7 @@
 //! element assembly; the rigid motion is the same either way.
 
 use super::error::check_dimensions;
-use super::{
-    add, perp, scale, sub, unit, CrankState, Geometry, Ground, KinematicsError, LinkState,
-    Mechanism,
-};
+use super::{add, perp, scale, sub, unit, CrankState, Geometry, Ground, KinematicsError, LinkState, Mechanism};
 
 /// A link of length L whose root sits at radius r on a hub turning about `ground.origin`.
 ///
@@ -27,22 +24,14 @@ impl DrivenLink {
     /// `ground.origin`; the crank angle is measured from `ground.angle`.
     pub fn new(ground: Ground, hub_radius: f64, length: f64) -> Result<Self, KinematicsError> {
         let geometry = Geometry::DrivenLink { hub_radius, length };
-        check_dimensions(
-            geometry,
-            &[length],
-            &[hub_radius, ground.origin[0], ground.origin[1], ground.angle],
-        )?;
+        check_dimensions(geometry, &[length], &[hub_radius, ground.origin[0], ground.origin[1], ground.angle])?;
         if hub_radius < 0.0 {
             return Err(KinematicsError::InvalidGeometry {
                 geometry,
                 reason: "the hub radius is negative",
             });
         }
-        Ok(Self {
-            ground,
-            hub_radius,
-            length,
-        })
+        Ok(Self { ground, hub_radius, length })
     }
 
     /// The ground frame (hub axis and reference direction).
@@ -82,10 +71,7 @@ impl Mechanism for DrivenLink {
             alpha: crank.alpha,
             start: add(self.ground.origin, scale(r, e)),
             start_vel: scale(r * crank.omega, perp(e)),
-            start_acc: sub(
-                scale(r * crank.alpha, perp(e)),
-                scale(r * crank.omega * crank.omega, e),
-            ),
+            start_acc: sub(scale(r * crank.alpha, perp(e)), scale(r * crank.omega * crank.omega, e)),
             length: self.length,
         }])
     }
@@ -112,10 +98,7 @@ mod tests {
         // The link's end is the root pushed out radially by L: the axis, root and tip are in line.
         let tip = link.end();
         let radial = unit(0.5);
-        assert!(
-            (tip[0] - (1.0 + 10.5 * radial[0])).abs() < 1e-14
-                && (tip[1] - (2.0 + 10.5 * radial[1])).abs() < 1e-14
-        );
+        assert!((tip[0] - (1.0 + 10.5 * radial[0])).abs() < 1e-14 && (tip[1] - (2.0 + 10.5 * radial[1])).abs() < 1e-14);
         let err = max_fd_error(|t| hub.solve(crank_at(c0, t)).unwrap(), 1e-4);
         eprintln!("driven link: max finite-difference error {err:e}");
         assert!(err < 1e-8, "{err:e}");

@@ -54,7 +54,13 @@ impl fmt::Display for Geometry {
                 num(rocker)
             ),
             Geometry::SliderCrank { crank, rod, offset } => {
-                write!(f, "slider-crank (crank a = {} m, rod b = {} m, offset e = {} m)", num(crank), num(rod), num(offset))
+                write!(
+                    f,
+                    "slider-crank (crank a = {} m, rod b = {} m, offset e = {} m)",
+                    num(crank),
+                    num(rod),
+                    num(offset)
+                )
             }
             Geometry::DrivenLink { hub_radius, length } => {
                 write!(f, "driven link (hub radius {} m, length {} m)", num(hub_radius), num(length))
@@ -114,11 +120,7 @@ pub enum KinematicsError {
 }
 
 /// Checks that every length is finite and positive and every offset finite.
-pub(crate) fn check_dimensions(
-    geometry: Geometry,
-    positive: &[f64],
-    finite: &[f64],
-) -> Result<(), KinematicsError> {
+pub(crate) fn check_dimensions(geometry: Geometry, positive: &[f64], finite: &[f64]) -> Result<(), KinematicsError> {
     if positive.iter().chain(finite).any(|x| !x.is_finite()) {
         return Err(KinematicsError::InvalidGeometry {
             geometry,
@@ -146,10 +148,7 @@ mod tests {
             coupler: 10.0,
             rocker: 12.0,
         };
-        let e = KinematicsError::Unreachable {
-            geometry,
-            angle_deg: -60.0,
-        };
+        let e = KinematicsError::Unreachable { geometry, angle_deg: -60.0 };
         assert_eq!(
             e.to_string(),
             "four-bar (fixed link d = 11 m, crank a = 7 m, coupler b = 10 m, rocker c = 12 m) \
@@ -161,19 +160,13 @@ mod tests {
             sin_mu: 0.0,
         };
         let msg = e.to_string();
-        assert!(
-            msg.contains("dead centre at crank angle 90.000000°"),
-            "{msg}"
-        );
+        assert!(msg.contains("dead centre at crank angle 90.000000°"), "{msg}");
         assert!(msg.contains("rocker c = 12 m"), "{msg}");
     }
 
     #[test]
     fn dimensions_are_validated() {
-        let g = Geometry::DrivenLink {
-            hub_radius: 0.0,
-            length: 1.0,
-        };
+        let g = Geometry::DrivenLink { hub_radius: 0.0, length: 1.0 };
         assert!(check_dimensions(g, &[1.0, 2.0], &[0.0, -1.0]).is_ok());
         assert!(matches!(
             check_dimensions(g, &[1.0, 0.0], &[]),

@@ -55,8 +55,7 @@
 
 use super::error::check_dimensions;
 use super::{
-    add, cross, perp, scale, sub, unit, wrapped_degrees, Branch, CrankState, Geometry, Ground,
-    KinematicsError, LinkState, Mechanism, Vec2, DEAD_CENTRE_TOL,
+    add, cross, perp, scale, sub, unit, wrapped_degrees, Branch, CrankState, Geometry, Ground, KinematicsError, LinkState, Mechanism, Vec2, DEAD_CENTRE_TOL,
 };
 
 /// The four link lengths of a four-bar, in metres (thesis names: d, a, b, c).
@@ -165,11 +164,7 @@ struct Diagonal {
 impl FourBar {
     /// A four-bar with its crank pivot M at `ground.origin` and its rocker pivot Q at distance
     /// `lengths.ground` along `ground.angle`. Fails if a length is not finite and positive.
-    pub fn new(
-        ground: Ground,
-        lengths: FourBarLengths,
-        branch: Branch,
-    ) -> Result<Self, KinematicsError> {
+    pub fn new(ground: Ground, lengths: FourBarLengths, branch: Branch) -> Result<Self, KinematicsError> {
         let geometry = Self::geometry_of(lengths);
         let l = lengths;
         check_dimensions(
@@ -177,11 +172,7 @@ impl FourBar {
             &[l.ground, l.crank, l.coupler, l.rocker],
             &[ground.origin[0], ground.origin[1], ground.angle],
         )?;
-        Ok(Self {
-            ground,
-            lengths,
-            branch,
-        })
+        Ok(Self { ground, lengths, branch })
     }
 
     fn geometry_of(l: FourBarLengths) -> Geometry {
@@ -210,10 +201,7 @@ impl FourBar {
 
     /// Q, the ground pivot of the rocker.
     pub fn rocker_pivot(&self) -> Vec2 {
-        add(
-            self.ground.origin,
-            scale(self.lengths.ground, unit(self.ground.angle)),
-        )
+        add(self.ground.origin, scale(self.lengths.ground, unit(self.ground.angle)))
     }
 
     /// The joint positions of a solution of this linkage.
@@ -241,22 +229,12 @@ impl FourBar {
         // At most one factor can be negative (the triangle inequalities exclude each other),
         // so H < 0 exactly when the loop cannot close.
         let heron = (b + c + f) * (b + c - f) * (f + b - c) * (f - b + c);
-        Diagonal {
-            e1,
-            pin_a,
-            w,
-            f2,
-            heron,
-        }
+        Diagonal { e1, pin_a, w, f2, heron }
     }
 
     /// Classifies sin²μ = H / 4b²c²: Ok(|sin μ|) if the position is regular.
     fn check(&self, crank_angle: f64, heron: f64) -> Result<f64, KinematicsError> {
-        let FourBarLengths {
-            coupler: b,
-            rocker: c,
-            ..
-        } = self.lengths;
+        let FourBarLengths { coupler: b, rocker: c, .. } = self.lengths;
         let sin2 = heron / (4.0 * b * b * c * c);
         let tol2 = DEAD_CENTRE_TOL * DEAD_CENTRE_TOL;
         if sin2 >= tol2 {
@@ -282,11 +260,7 @@ impl FourBar {
         if !crank_angle.is_finite() {
             return Err(self.non_finite(CrankState::new(crank_angle, 0.0, 0.0)));
         }
-        let FourBarLengths {
-            coupler: b,
-            rocker: c,
-            ..
-        } = self.lengths;
+        let FourBarLengths { coupler: b, rocker: c, .. } = self.lengths;
         let diag = self.diagonal(crank_angle);
         match self.check(crank_angle, diag.heron) {
             Ok(_) | Err(KinematicsError::DeadCentre { .. }) => {
@@ -321,13 +295,7 @@ impl Mechanism for FourBar {
             ..
         } = self.lengths;
         let q = self.rocker_pivot();
-        let Diagonal {
-            e1,
-            pin_a,
-            w,
-            f2,
-            heron,
-        } = self.diagonal(crank.angle);
+        let Diagonal { e1, pin_a, w, f2, heron } = self.diagonal(crank.angle);
         // Regular position: |sin μ| ≥ DEAD_CENTRE_TOL, hence f > 0 and every division below
         // is by a quantity bounded away from zero.
         let sin_mu = self.branch.sign() * self.check(crank.angle, heron)?;
@@ -369,13 +337,7 @@ impl Mechanism for FourBar {
             length,
         };
         Ok([
-            fixed(
-                self.ground.angle + crank.angle,
-                w1,
-                al1,
-                self.ground.origin,
-                a,
-            ),
+            fixed(self.ground.angle + crank.angle, w1, al1, self.ground.origin, a),
             LinkState {
                 angle: e2[1].atan2(e2[0]),
                 omega: w2,
@@ -425,10 +387,7 @@ mod tests {
     /// |M + a e₁ + b e₂ − c e₃ − Q| relative to the size of the linkage.
     fn loop_residual(fb: &FourBar, links: &[LinkState; 3]) -> f64 {
         let l = fb.lengths();
-        let closing = sub(
-            add(links[0].end(), scale(l.coupler, links[1].direction())),
-            links[2].end(),
-        );
+        let closing = sub(add(links[0].end(), scale(l.coupler, links[1].direction())), links[2].end());
         let pin_gap = norm(sub(links[0].end(), links[1].start));
         let pivot_gap = norm(sub(links[2].start, fb.rocker_pivot()));
         (norm(closing) + pin_gap + pivot_gap) / (l.ground + l.crank + l.coupler + l.rocker)
@@ -440,16 +399,11 @@ mod tests {
         for branch in [Branch::Open, Branch::Crossed] {
             let fb = fourbar(thesis_lengths(), branch);
             for i in 0..3600 {
-                let links = fb
-                    .solve(CrankState::new(i as f64 * PI / 1800.0, 1.0, 0.0))
-                    .unwrap();
+                let links = fb.solve(CrankState::new(i as f64 * PI / 1800.0, 1.0, 0.0)).unwrap();
                 worst = worst.max(loop_residual(&fb, &links));
                 // The branch is the sign of sin μ = sin(θ₃ − θ₂).
                 let sin_mu = (links[2].angle - links[1].angle).sin();
-                assert!(
-                    sin_mu * branch.sign() > 0.3,
-                    "{branch:?} at step {i}: sin μ = {sin_mu}"
-                );
+                assert!(sin_mu * branch.sign() > 0.3, "{branch:?} at step {i}: sin μ = {sin_mu}");
             }
         }
         eprintln!("thesis four-bar: max loop-closure residual {worst:e}");
@@ -488,19 +442,13 @@ mod tests {
                 // The open branch takes the minus sign, as the thesis' FORTRAN does.
                 let pm = -branch.sign();
                 if k6.abs() > 1e-3 && k9.abs() > 1e-3 {
-                    let t3_half =
-                        2.0 * ((-k7 + pm * (k7 * k7 - 4.0 * k6 * k8).sqrt()) / (2.0 * k6)).atan();
-                    let t2_half =
-                        2.0 * ((-k7 + pm * (k7 * k7 - 4.0 * k9 * k10).sqrt()) / (2.0 * k9)).atan();
-                    worst_root = worst_root
-                        .max(angle_diff(t3, t3_half).abs())
-                        .max(angle_diff(t2, t2_half).abs());
+                    let t3_half = 2.0 * ((-k7 + pm * (k7 * k7 - 4.0 * k6 * k8).sqrt()) / (2.0 * k6)).atan();
+                    let t2_half = 2.0 * ((-k7 + pm * (k7 * k7 - 4.0 * k9 * k10).sqrt()) / (2.0 * k9)).atan();
+                    worst_root = worst_root.max(angle_diff(t3, t3_half).abs()).max(angle_diff(t2, t2_half).abs());
                 }
             }
         }
-        eprintln!(
-            "Freudenstein residual {worst_eq:e}, distance to half-angle roots {worst_root:e} rad"
-        );
+        eprintln!("Freudenstein residual {worst_eq:e}, distance to half-angle roots {worst_root:e} rad");
         assert!(worst_eq < 1e-12, "{worst_eq:e}");
         // The half-angle form loses digits where K₆ is small; 1e-3 keeps that loss below 1e-10.
         assert!(worst_root < 1e-10, "{worst_root:e}");
@@ -521,10 +469,7 @@ mod tests {
                 let (p, q) = (coupler.point(coupler.length), rocker.point(rocker.length));
                 let size = fb.lengths().rocker;
                 let scales = [size, size * omega, size * omega * omega];
-                for (k, (u, v)) in [(p.pos, q.pos), (p.vel, q.vel), (p.acc, q.acc)]
-                    .into_iter()
-                    .enumerate()
-                {
+                for (k, (u, v)) in [(p.pos, q.pos), (p.vel, q.vel), (p.acc, q.acc)].into_iter().enumerate() {
                     worst = worst.max(norm(sub(u, v)) / scales[k]);
                 }
             }
@@ -574,10 +519,7 @@ mod tests {
             }
         }
         let limit = lo.to_degrees();
-        assert!(
-            (limit - (266.0f64 / 374.0).acos().to_degrees()).abs() < 1e-9,
-            "{limit}"
-        );
+        assert!((limit - (266.0f64 / 374.0).acos().to_degrees()).abs() < 1e-9, "{limit}");
         assert!((limit - 44.66).abs() < 0.01, "{limit}");
         // There the coupler is in line with the crank.
         let links = fb.solve(CrankState::new(lo, 1.0, 0.0)).unwrap();
@@ -585,22 +527,10 @@ mod tests {
         // On the open branch the rocker swings above the ground line, between the extended
         // (84.78°) and folded (165.86°) positions, where |MB| = a + b and b − a.
         let rocker: Vec<f64> = (0..36000)
-            .map(|i| {
-                fb.solve(CrankState::new(i as f64 * PI / 18000.0, 1.0, 0.0))
-                    .unwrap()[2]
-                    .angle
-                    .to_degrees()
-            })
+            .map(|i| fb.solve(CrankState::new(i as f64 * PI / 18000.0, 1.0, 0.0)).unwrap()[2].angle.to_degrees())
             .collect();
-        let (lo3, hi3) = rocker
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
-                (l.min(x), h.max(x))
-            });
-        assert!(
-            (lo3 - 84.78).abs() < 0.01 && (hi3 - 165.86).abs() < 0.01,
-            "{lo3} .. {hi3}"
-        );
+        let (lo3, hi3) = rocker.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
+        assert!((lo3 - 84.78).abs() < 0.01 && (hi3 - 165.86).abs() < 0.01, "{lo3} .. {hi3}");
 
         // Minimum transmission quality min(μ, π − μ) over a turn: 18.19° at θ₁ = 0
         // (the thesis prints 17.76°, see the module docs).
@@ -610,11 +540,7 @@ mod tests {
                 mu.min(PI - mu)
             })
             .fold(f64::INFINITY, f64::min);
-        assert!(
-            (min_mu - 0.95f64.acos()).abs() < 1e-9,
-            "{}",
-            min_mu.to_degrees()
-        );
+        assert!((min_mu - 0.95f64.acos()).abs() < 1e-9, "{}", min_mu.to_degrees());
         assert!((min_mu.to_degrees() - 18.19).abs() < 0.005);
     }
 
@@ -626,13 +552,8 @@ mod tests {
                 let t1 = (i as f64).to_radians();
                 let [_, coupler, rocker] = fb.solve(CrankState::new(t1, 0.0, 0.0)).unwrap();
                 let mu = fb.transmission_angle(t1).unwrap();
-                let between = dot(coupler.direction(), rocker.direction())
-                    .clamp(-1.0, 1.0)
-                    .acos();
-                assert!(
-                    (mu - between).abs() < 1e-7,
-                    "{branch:?} {i}°: {mu} vs {between}"
-                );
+                let between = dot(coupler.direction(), rocker.direction()).clamp(-1.0, 1.0).acos();
+                assert!((mu - between).abs() < 1e-7, "{branch:?} {i}°: {mu} vs {between}");
             }
         }
     }
@@ -657,12 +578,7 @@ mod tests {
         assert_eq!(class(3.0, 2.5, 4.0, 5.0), Grashof::NonGrashof);
         assert!(Grashof::CrankRocker.crank_rotates_fully());
         assert!(Grashof::DoubleCrank.crank_rotates_fully());
-        for g in [
-            Grashof::RockerCrank,
-            Grashof::DoubleRocker,
-            Grashof::ChangePoint,
-            Grashof::NonGrashof,
-        ] {
+        for g in [Grashof::RockerCrank, Grashof::DoubleRocker, Grashof::ChangePoint, Grashof::NonGrashof] {
             assert!(!g.crank_rotates_fully(), "{g:?}");
         }
     }
@@ -692,11 +608,7 @@ mod tests {
                     angle_deg: 180.0
                 }
             );
-            assert!(
-                err.to_string()
-                    .contains("cannot be assembled at crank angle 180.000000°"),
-                "{err}"
-            );
+            assert!(err.to_string().contains("cannot be assembled at crank angle 180.000000°"), "{err}");
             assert!(fb.transmission_angle(PI).is_err());
             // …while near θ₁ = 0 it assembles.
             assert!(fb.solve(CrankState::new(0.1, 1.0, 0.0)).is_ok());
@@ -723,21 +635,12 @@ mod tests {
             for branch in [Branch::Open, Branch::Crossed] {
                 let fb = fourbar(l, branch);
                 let err = fb.solve(CrankState::new(PI / 2.0, 1.0, 0.0)).unwrap_err();
-                let KinematicsError::DeadCentre {
-                    geometry,
-                    angle_deg,
-                    sin_mu,
-                } = err
-                else {
+                let KinematicsError::DeadCentre { geometry, angle_deg, sin_mu } = err else {
                     panic!("{err}")
                 };
                 assert_eq!(geometry, fb.geometry());
                 assert!((angle_deg - 90.0).abs() < 1e-12 && sin_mu < DEAD_CENTRE_TOL);
-                assert!(
-                    err.to_string()
-                        .contains("dead centre at crank angle 90.000000°"),
-                    "{err}"
-                );
+                assert!(err.to_string().contains("dead centre at crank angle 90.000000°"), "{err}");
                 // The transmission angle there is 0 or π.
                 let mu = fb.transmission_angle(PI / 2.0).unwrap();
                 assert!(mu.min(PI - mu) < 1e-6, "{mu}");
@@ -766,10 +669,7 @@ mod tests {
             },
             Branch::Open,
         );
-        assert!(matches!(
-            fb.solve(CrankState::new(0.0, 1.0, 0.0)),
-            Err(KinematicsError::DeadCentre { .. })
-        ));
+        assert!(matches!(fb.solve(CrankState::new(0.0, 1.0, 0.0)), Err(KinematicsError::DeadCentre { .. })));
     }
 
     #[test]
@@ -806,12 +706,7 @@ mod tests {
         let fb1 = FourBar::new(Ground::new(shift, turn), thesis_lengths(), Branch::Open).unwrap();
         let crank = CrankState::new(1.1, 2.0, 3.0);
         let (s0, s1) = (fb0.solve(crank).unwrap(), fb1.solve(crank).unwrap());
-        let rot = |v: Vec2| {
-            [
-                turn.cos() * v[0] - turn.sin() * v[1],
-                turn.sin() * v[0] + turn.cos() * v[1],
-            ]
-        };
+        let rot = |v: Vec2| [turn.cos() * v[0] - turn.sin() * v[1], turn.sin() * v[0] + turn.cos() * v[1]];
         for (l0, l1) in s0.iter().zip(&s1) {
             assert!(angle_diff(l1.angle, l0.angle + turn).abs() < 1e-13);
             assert!((l1.omega - l0.omega).abs() < 1e-12 && (l1.alpha - l0.alpha).abs() < 1e-11);
@@ -840,14 +735,12 @@ mod tests {
     }
 
     fn lengths() -> impl Strategy<Value = FourBarLengths> {
-        (0.05..1.0f64, 0.05..1.0f64, 0.05..1.0f64, 0.05..1.0f64).prop_map(
-            |(ground, crank, coupler, rocker)| FourBarLengths {
-                ground,
-                crank,
-                coupler,
-                rocker,
-            },
-        )
+        (0.05..1.0f64, 0.05..1.0f64, 0.05..1.0f64, 0.05..1.0f64).prop_map(|(ground, crank, coupler, rocker)| FourBarLengths {
+            ground,
+            crank,
+            coupler,
+            rocker,
+        })
     }
 
     fn branch() -> impl Strategy<Value = Branch> {

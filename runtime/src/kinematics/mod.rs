@@ -68,11 +68,7 @@ pub struct CrankState {
 impl CrankState {
     /// A crank state from angle (rad), rate (rad/s) and acceleration (rad/s²).
     pub const fn new(angle: f64, omega: f64, alpha: f64) -> Self {
-        Self {
-            angle,
-            omega,
-            alpha,
-        }
+        Self { angle, omega, alpha }
     }
 
     /// Whether all three components are finite (neither NaN nor infinite).
@@ -157,10 +153,7 @@ impl LinkState {
         PointState {
             pos: add(self.start, r),
             vel: add(self.start_vel, scale(self.omega, kr)),
-            acc: add(
-                self.start_acc,
-                sub(scale(self.alpha, kr), scale(self.omega * self.omega, r)),
-            ),
+            acc: add(self.start_acc, sub(scale(self.alpha, kr), scale(self.omega * self.omega, r))),
         }
     }
 }
@@ -346,11 +339,7 @@ pub(crate) mod test_support {
 
     /// The crank state at time `t` of the motion θ₁(t) = θ₀ + ω t + α t²/2.
     pub fn crank_at(c: CrankState, t: f64) -> CrankState {
-        CrankState::new(
-            c.angle + c.omega * t + 0.5 * c.alpha * t * t,
-            c.omega + c.alpha * t,
-            c.alpha,
-        )
+        CrankState::new(c.angle + c.omega * t + 0.5 * c.alpha * t * t, c.omega + c.alpha * t, c.alpha)
     }
 
     /// Fourth-order central difference f'(0) ≈ (f(−2h) − 8f(−h) + 8f(h) − f(2h)) / 12h from
@@ -432,10 +421,7 @@ mod tests {
         };
         let fb = FourBar::new(Ground::default(), lengths, Branch::Open).unwrap();
         let any = AnyMechanism::FourBar(fb);
-        assert_eq!(
-            any.solve(crank).unwrap().as_ref(),
-            &fb.solve(crank).unwrap()[..]
-        );
+        assert_eq!(any.solve(crank).unwrap().as_ref(), &fb.solve(crank).unwrap()[..]);
         assert_eq!(any.geometry(), fb.geometry());
         let sc = SliderCrank::new(
             Ground::default(),
@@ -452,9 +438,7 @@ mod tests {
         let links = AnyMechanism::DrivenLink(hub).solve(crank).unwrap();
         assert_eq!(&links[..], &hub.solve(crank).unwrap()[..]);
         // Errors pass through unchanged.
-        let err = AnyMechanism::FourBar(fb)
-            .solve(CrankState::new(f64::NAN, 0.0, 0.0))
-            .unwrap_err();
+        let err = AnyMechanism::FourBar(fb).solve(CrankState::new(f64::NAN, 0.0, 0.0)).unwrap_err();
         assert!(matches!(err, KinematicsError::NonFiniteCrank { .. }));
     }
 

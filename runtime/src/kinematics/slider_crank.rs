@@ -23,8 +23,7 @@
 
 use super::error::check_dimensions;
 use super::{
-    add, dot, perp, scale, sub, unit, wrapped_degrees, Branch, CrankState, Geometry, Ground,
-    KinematicsError, LinkState, Mechanism, Vec2, DEAD_CENTRE_TOL,
+    add, dot, perp, scale, sub, unit, wrapped_degrees, Branch, CrankState, Geometry, Ground, KinematicsError, LinkState, Mechanism, Vec2, DEAD_CENTRE_TOL,
 };
 
 /// The dimensions of a slider-crank, in metres.
@@ -65,11 +64,7 @@ pub struct SliderCrank {
 impl SliderCrank {
     /// A slider-crank with its crank pivot at `ground.origin` and its slide parallel to
     /// `ground.angle`. Fails if a length is not finite and positive or the offset not finite.
-    pub fn new(
-        ground: Ground,
-        lengths: SliderCrankLengths,
-        branch: Branch,
-    ) -> Result<Self, KinematicsError> {
+    pub fn new(ground: Ground, lengths: SliderCrankLengths, branch: Branch) -> Result<Self, KinematicsError> {
         let l = lengths;
         check_dimensions(
             Geometry::SliderCrank {
@@ -80,11 +75,7 @@ impl SliderCrank {
             &[l.crank, l.rod],
             &[l.offset, ground.origin[0], ground.origin[1], ground.angle],
         )?;
-        Ok(Self {
-            ground,
-            lengths,
-            branch,
-        })
+        Ok(Self { ground, lengths, branch })
     }
 
     /// The ground frame.
@@ -138,11 +129,7 @@ impl SliderCrank {
 
     /// q = b sin θ₂ (relative to the ground line) and cos²θ₂ = (b − q)(b + q)/b².
     fn rod_sine(&self, crank_angle: f64) -> (f64, f64) {
-        let SliderCrankLengths {
-            crank: a,
-            rod: b,
-            offset: e,
-        } = self.lengths;
+        let SliderCrankLengths { crank: a, rod: b, offset: e } = self.lengths;
         let q = e - a * crank_angle.sin();
         (q, (b - q) * (b + q) / (b * b))
     }
@@ -182,9 +169,7 @@ impl Mechanism for SliderCrank {
         if !crank.is_finite() {
             return Err(self.non_finite(crank));
         }
-        let SliderCrankLengths {
-            crank: a, rod: b, ..
-        } = self.lengths;
+        let SliderCrankLengths { crank: a, rod: b, .. } = self.lengths;
         let (q, cos2) = self.rod_sine(crank.angle);
         // Regular position: |cos θ₂| ≥ DEAD_CENTRE_TOL, so the divisions below are safe.
         let c2 = self.branch.sign() * self.check(crank.angle, cos2)?;
@@ -244,12 +229,7 @@ mod tests {
     use std::f64::consts::PI;
 
     fn mech(crank: f64, rod: f64, offset: f64, branch: Branch) -> SliderCrank {
-        SliderCrank::new(
-            Ground::new([0.1, -0.2], 0.4),
-            SliderCrankLengths { crank, rod, offset },
-            branch,
-        )
-        .unwrap()
+        SliderCrank::new(Ground::new([0.1, -0.2], 0.4), SliderCrankLengths { crank, rod, offset }, branch).unwrap()
     }
 
     /// The gaps of the loop: |B − A| − b, the distance of B from the slide line, and the gap at
@@ -272,9 +252,7 @@ mod tests {
             let n = perp(unit(m.ground().angle));
             for i in 0..3600 {
                 let omega = 100.0;
-                let links = m
-                    .solve(CrankState::new(i as f64 * PI / 1800.0, omega, 2000.0))
-                    .unwrap();
+                let links = m.solve(CrankState::new(i as f64 * PI / 1800.0, omega, 2000.0)).unwrap();
                 worst_pos = worst_pos.max(loop_residual(&m, &links));
                 // The slider pin moves along the slide: its velocity and acceleration across
                 // it vanish. This checks θ̇₂ and θ̈₂ exactly.
@@ -286,9 +264,7 @@ mod tests {
                 assert!(dot(links[1].direction(), unit(m.ground().angle)) * branch.sign() > 0.0);
             }
         }
-        eprintln!(
-            "slider-crank: loop residual {worst_pos:e}, motion off the slide {worst_motion:e}"
-        );
+        eprintln!("slider-crank: loop residual {worst_pos:e}, motion off the slide {worst_motion:e}");
         assert!(worst_pos < 1e-12 && worst_motion < 1e-12);
     }
 
@@ -296,16 +272,7 @@ mod tests {
     fn in_line_engine_matches_the_textbook_displacement() {
         // e = 0: s = a cos θ + √(b² − a² sin² θ).
         let (a, b) = (0.05, 0.2);
-        let m = SliderCrank::new(
-            Ground::default(),
-            SliderCrankLengths {
-                crank: a,
-                rod: b,
-                offset: 0.0,
-            },
-            Branch::Open,
-        )
-        .unwrap();
+        let m = SliderCrank::new(Ground::default(), SliderCrankLengths { crank: a, rod: b, offset: 0.0 }, Branch::Open).unwrap();
         for i in 0..360 {
             let t = (i as f64).to_radians();
             let links = m.solve(CrankState::new(t, 1.0, 0.0)).unwrap();
@@ -331,11 +298,8 @@ mod tests {
                 };
                 let s0 = slider(0.0);
                 let fd = |f: &dyn Fn(SliderState) -> f64| d4(stencil(h).map(|t| f(slider(t))), h);
-                worst = worst
-                    .max((s0.velocity - fd(&|s| s.position)).abs() / (1.0 + s0.velocity.abs()));
-                worst = worst.max(
-                    (s0.acceleration - fd(&|s| s.velocity)).abs() / (1.0 + s0.acceleration.abs()),
-                );
+                worst = worst.max((s0.velocity - fd(&|s| s.position)).abs() / (1.0 + s0.velocity.abs()));
+                worst = worst.max((s0.acceleration - fd(&|s| s.velocity)).abs() / (1.0 + s0.acceleration.abs()));
             }
         }
         eprintln!("slider-crank: max finite-difference error {worst:e}");
@@ -362,8 +326,7 @@ mod tests {
             "{err}"
         );
         assert!(
-            err.to_string()
-                .contains("slider-crank (crank a = 1 m, rod b = 1.5 m, offset e = 0.5 m)"),
+            err.to_string().contains("slider-crank (crank a = 1 m, rod b = 1.5 m, offset e = 0.5 m)"),
             "{err}"
         );
         assert_eq!(m.transmission_angle(-PI / 2.0).unwrap(), 0.0);
@@ -371,9 +334,7 @@ mod tests {
         // cos θ₂ ≈ gap·√(a/b), and 1e-5 is close enough to show the solution stays finite.
         for gap in [1e-2, 1e-5] {
             let links = m.solve(CrankState::new(-PI / 2.0 + gap, 1.0, 1.0)).unwrap();
-            assert!(links
-                .iter()
-                .all(|l| [l.omega, l.alpha].iter().all(|x| x.is_finite())));
+            assert!(links.iter().all(|l| [l.omega, l.alpha].iter().all(|x| x.is_finite())));
         }
         // a + e > b: the crank cannot reach −90°.
         let m = SliderCrank::new(

@@ -122,14 +122,23 @@ impl<const N: usize> Baseline<N> {
                 let psi: Vec<f64> = (0..=degree).map(|p| phi.coeff(ked_codegen::poly::Var::X, p).eval(|_| 1.0)).collect();
                 let d1 = derivative(&psi);
                 let strain = if axial { d1 } else { derivative(&d1) };
-                ShapeFn { axial, derivative: dof.derivative as i32, psi, strain }
+                ShapeFn {
+                    axial,
+                    derivative: dof.derivative as i32,
+                    psi,
+                    strain,
+                }
             })
             .collect();
         let k = element.spec.continuity.max(element.spec.axial_continuity) as usize;
         // The highest integrand degree is that of N_wᵀN_w: 2(2k + 1).
         let points = gauss_legendre(2 * k + 2);
         let find = |node: u8, field: Field| {
-            element.dofs.iter().position(|d| d.node == node && d.field == field && d.derivative == 0).unwrap()
+            element
+                .dofs
+                .iter()
+                .position(|d| d.node == node && d.field == field && d.derivative == 0)
+                .unwrap()
         };
         let rotated = [(find(0, Field::U), find(0, Field::W)), (find(1, Field::U), find(1, Field::W))];
         Baseline { shape, points, rotated }

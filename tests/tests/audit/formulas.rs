@@ -63,8 +63,7 @@ pub const FORMULAS: &[Formula] = &[
         equation: "7.26",
         entry: "Q",
         source_lines: "1198-1200",
-        printed:
-            "m*y1dot*thetadot*E - m*x1ddot*E - m*x1dot*thetadot*G - m*y1ddot*G + m*thetadot^2*N - m*thetaddot*L_vec",
+        printed: "m*y1dot*thetadot*E - m*x1ddot*E - m*x1dot*thetadot*G - m*y1ddot*G + m*thetadot^2*N - m*thetaddot*L_vec",
         reading: Reading::Objects,
         object: "Q",
     },
@@ -142,8 +141,7 @@ pub fn evaluate(reading: Reading, text: &str) -> Result<Matrix, String> {
         Reading::ForceArguments => {
             let mut q = element().object("Q_T").unwrap();
             for assignment in text.split(',') {
-                let (name, value) =
-                    assignment.split_once('=').ok_or_else(|| format!("'{assignment}' is not 'name = value'"))?;
+                let (name, value) = assignment.split_once('=').ok_or_else(|| format!("'{assignment}' is not 'name = value'"))?;
                 let var = Var::from_name(name.trim()).ok_or_else(|| format!("unknown symbol '{}'", name.trim()))?;
                 if !matches!(var, Var::X1DDot | Var::Y1DDot) {
                     return Err(format!("only x1ddot and y1ddot are FORCE's S and T, not '{}'", name.trim()));
@@ -193,9 +191,7 @@ pub fn audit_formula(f: &'static Formula, mine: &[usize], all: &[Erratum]) -> Fo
     let erratum = mine.first().copied();
     match (agrees, erratum) {
         (true, None) => {}
-        (true, Some(_)) => {
-            failures.push(format!("{where_}: the erratum describes no disagreement (the printed formula holds)"))
-        }
+        (true, Some(_)) => failures.push(format!("{where_}: the erratum describes no disagreement (the printed formula holds)")),
         (false, None) => failures.push(format!(
             "{where_}: printed '{}' disagrees with the derived {} and no erratum: {}",
             f.printed,

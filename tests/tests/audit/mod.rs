@@ -110,7 +110,10 @@ pub fn printed_files() -> &'static [PrintedFile] {
             .map(|p| {
                 let text = std::fs::read_to_string(p).unwrap();
                 let printed: Printed = toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-                PrintedFile { stem: p.file_stem().unwrap().to_string_lossy().into_owned(), printed }
+                PrintedFile {
+                    stem: p.file_stem().unwrap().to_string_lossy().into_owned(),
+                    printed,
+                }
             })
             .collect()
     })
@@ -230,10 +233,20 @@ pub fn parse_target(entry: &str) -> Option<Target> {
     };
     let index = |t: &str| t.trim().parse::<usize>().ok().filter(|&n| n >= 1).map(|n| n - 1);
     if let Some(n) = place.strip_prefix("entry ") {
-        return Some(Target::Entry { row: index(n)?, col: 0, vector: true, term });
+        return Some(Target::Entry {
+            row: index(n)?,
+            col: 0,
+            vector: true,
+            term,
+        });
     }
     let (r, c) = place.strip_prefix("row ")?.split_once(", col ")?;
-    Some(Target::Entry { row: index(r)?, col: index(c)?, vector: false, term })
+    Some(Target::Entry {
+        row: index(r)?,
+        col: index(c)?,
+        vector: false,
+        term,
+    })
 }
 
 pub fn entry_label(is_vector: bool, i: usize, j: usize) -> String {
@@ -294,18 +307,12 @@ fn constant_values(printed: &Printed, overrides: &BTreeMap<String, Poly>) -> Res
 }
 
 fn parse_cell(text: &str, constants: &BTreeMap<String, Poly>) -> Result<Poly, String> {
-    parse_with(text, &|name| constants.get(name).cloned().or_else(|| Var::from_name(name).map(Poly::var)))
-        .map_err(|e| format!("'{text}': {e}"))
+    parse_with(text, &|name| constants.get(name).cloned().or_else(|| Var::from_name(name).map(Poly::var))).map_err(|e| format!("'{text}': {e}"))
 }
 
 /// Evaluates the cells of a file under the given constants and factor, in the sense of the
 /// comparison (the factor applied to the cells, or not at all for `Object`).
-fn evaluate(
-    printed: &Printed,
-    cells: &[(usize, usize, String)],
-    constants: &BTreeMap<String, Poly>,
-    factor: &Poly,
-) -> Result<Vec<Poly>, String> {
+fn evaluate(printed: &Printed, cells: &[(usize, usize, String)], constants: &BTreeMap<String, Poly>, factor: &Poly) -> Result<Vec<Poly>, String> {
     cells
         .iter()
         .map(|(_, _, text)| {
@@ -343,10 +350,15 @@ pub fn audit_with(file: &PrintedFile, mine: &[usize], all: &[Erratum]) -> FileAu
     let where_ = format!("{} ({})", p.equation, file.stem);
 
     // The object, and the cells in row-major order.
-    let object = element().object(&p.object).unwrap_or_else(|| panic!("{where_}: no derived object '{}'", p.object));
+    let object = element()
+        .object(&p.object)
+        .unwrap_or_else(|| panic!("{where_}: no derived object '{}'", p.object));
     let (cells, is_vector): (Vec<(usize, usize, String)>, bool) = match (&p.matrix, &p.vector) {
         (Some(m), None) => (
-            m.iter().enumerate().flat_map(|(i, r)| r.iter().enumerate().map(move |(j, c)| (i, j, c.clone()))).collect(),
+            m.iter()
+                .enumerate()
+                .flat_map(|(i, r)| r.iter().enumerate().map(move |(j, c)| (i, j, c.clone())))
+                .collect(),
             false,
         ),
         (None, Some(v)) => (v.iter().enumerate().map(|(i, c)| (i, 0, c.clone())).collect(), true),
@@ -382,8 +394,7 @@ pub fn audit_with(file: &PrintedFile, mine: &[usize], all: &[Erratum]) -> FileAu
             Some(Target::Factor) => match (parse(&e.printed), parse(&e.derived)) {
                 (Ok(pr), Ok(de)) => {
                     if !agree(&pr, &raw_factor) {
-                        failures
-                            .push(format!("{name}: printed '{}' is not the file's factor '{}'", e.printed, p.factor));
+                        failures.push(format!("{name}: printed '{}' is not the file's factor '{}'", e.printed, p.factor));
                     }
                     if agree(&pr, &de) {
                         failures.push(format!("{name}: printed and derived are equal"));
@@ -456,10 +467,8 @@ pub fn audit_with(file: &PrintedFile, mine: &[usize], all: &[Erratum]) -> FileAu
         FactorSense::Cells => Poly::one(),
         FactorSense::Object => f.clone(),
     };
-    let derived_vals: Vec<Poly> =
-        cells.iter().map(|(i, j, _)| object.get(*i, *j).mul(&derived_factor(&all_factor))).collect();
-    let corrections: Vec<usize> =
-        factor_fix.iter().map(|(k, _)| *k).chain(constant_fix.values().map(|(k, _)| *k)).collect();
+    let derived_vals: Vec<Poly> = cells.iter().map(|(i, j, _)| object.get(*i, *j).mul(&derived_factor(&all_factor))).collect();
+    let corrections: Vec<usize> = factor_fix.iter().map(|(k, _)| *k).chain(constant_fix.values().map(|(k, _)| *k)).collect();
     // The values with one correction left out, to see what each correction explains.
     let without: Vec<(usize, Vec<Poly>)> = corrections
         .iter()
@@ -523,28 +532,17 @@ pub fn audit_with(file: &PrintedFile, mine: &[usize], all: &[Erratum]) -> FileAu
                     match (read(&e.printed), parse_cell(&e.derived, &all_consts)) {
                         (Ok(tp), Ok(td)) => {
                             if let Some(t) = missing_term(&tp, pr) {
-                                failures.push(format!(
-                                    "{where_} erratum '{}': printed term {t} is not in the printed entry {pr}",
-                                    e.entry
-                                ));
+                                failures.push(format!("{where_} erratum '{}': printed term {t} is not in the printed entry {pr}", e.entry));
                             }
                             if let Some(t) = missing_term(&td, de) {
-                                failures.push(format!(
-                                    "{where_} erratum '{}': derived term {t} is not in the derived entry {de}",
-                                    e.entry
-                                ));
+                                failures.push(format!("{where_} erratum '{}': derived term {t} is not in the derived entry {de}", e.entry));
                             }
                             if agree(&tp, &td) {
                                 failures.push(format!("{where_} erratum '{}': printed and derived are equal", e.entry));
                             }
                             fixed = fixed.sub(&tp).add(&td);
                         }
-                        (a, b) => failures.push(format!(
-                            "{where_} erratum '{}': cannot parse: {:?} {:?}",
-                            e.entry,
-                            a.err(),
-                            b.err()
-                        )),
+                        (a, b) => failures.push(format!("{where_} erratum '{}': cannot parse: {:?} {:?}", e.entry, a.err(), b.err())),
                     }
                 }
                 if !agree(&fixed, de) {
@@ -567,7 +565,13 @@ pub fn audit_with(file: &PrintedFile, mine: &[usize], all: &[Erratum]) -> FileAu
             ));
             Status::Unexplained
         };
-        entries.push(EntryAudit { label, printed: pr.clone(), corrected: co.clone(), derived: de.clone(), status });
+        entries.push(EntryAudit {
+            label,
+            printed: pr.clone(),
+            corrected: co.clone(),
+            derived: de.clone(),
+            status,
+        });
     }
     for &k in &corrections {
         if !used.contains(&k) {
@@ -577,7 +581,12 @@ pub fn audit_with(file: &PrintedFile, mine: &[usize], all: &[Erratum]) -> FileAu
             ));
         }
     }
-    FileAudit { printed: p.clone(), entries, corrections, failures }
+    FileAudit {
+        printed: p.clone(),
+        entries,
+        corrections,
+        failures,
+    }
 }
 
 /// A term of `part` that `whole` does not have with the same coefficient.
@@ -618,8 +627,12 @@ fn status_text(s: &Status, all: &[Erratum]) -> String {
 pub fn render(a: &FileAudit, all: &[Erratum]) -> String {
     let p = &a.printed;
     let mut out = String::new();
-    writeln!(out, "{} — {} (derived object {}), thesis lines {}", p.equation, p.title, p.object, p.source_lines)
-        .unwrap();
+    writeln!(
+        out,
+        "{} — {} (derived object {}), thesis lines {}",
+        p.equation, p.title, p.object, p.source_lines
+    )
+    .unwrap();
     match p.factor_applies_to {
         FactorSense::Cells => writeln!(out, "factor: {} = {} × printed cells", p.object, p.factor).unwrap(),
         FactorSense::Object => writeln!(out, "factor: printed cells = {} × {}", p.factor, p.object).unwrap(),

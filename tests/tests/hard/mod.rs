@@ -37,7 +37,11 @@ pub fn try_run(scene: &Scene) -> Result<Run, RunError> {
     let mut integ = integrator(&scene.integrator, sys.dofs());
     let started = std::time::Instant::now();
     let result = run(scene, &mut sys, integ.as_mut(), |_, _| {})?;
-    Ok(Run { sys, result, seconds: started.elapsed().as_secs_f64() })
+    Ok(Run {
+        sys,
+        result,
+        seconds: started.elapsed().as_secs_f64(),
+    })
 }
 
 pub fn run_ok(scene: &Scene) -> Run {
@@ -47,7 +51,9 @@ pub fn run_ok(scene: &Scene) -> Run {
 impl Run {
     /// Peak |bending strain| of each link over the steady revolution.
     pub fn peaks(&self) -> Vec<f64> {
-        (0..self.sys.model.links.len()).map(|j| self.result.samples.iter().map(|s| s.strains[j].0.abs()).fold(0.0, f64::max)).collect()
+        (0..self.sys.model.links.len())
+            .map(|j| self.result.samples.iter().map(|s| s.strains[j].0.abs()).fold(0.0, f64::max))
+            .collect()
     }
 
     /// Writes every output into a fresh temporary directory and checks that no file holds a
@@ -58,14 +64,24 @@ impl Run {
         let dir = std::env::temp_dir().join(format!("ked-issue7-{}-{tag}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let name = integrator_name(&scene.integrator);
-        let info = RunInfo { scene_file: tag, scene, wall_seconds: self.seconds, integrator: &name, warnings: Vec::new() };
+        let info = RunInfo {
+            scene_file: tag,
+            scene,
+            wall_seconds: self.seconds,
+            integrator: &name,
+            warnings: Vec::new(),
+        };
         write_all(&dir, &self.sys, &self.result, &info).unwrap();
         for entry in std::fs::read_dir(&dir).unwrap() {
             let path = entry.unwrap().path();
             let text = std::fs::read_to_string(&path).unwrap();
             let words = text.split(|c: char| !(c.is_ascii_alphanumeric() || "+-._".contains(c)));
             for word in words {
-                assert!(!matches!(word.trim_start_matches(['+', '-']), "NaN" | "inf"), "{tag}: {word} in {}", path.display());
+                assert!(
+                    !matches!(word.trim_start_matches(['+', '-']), "NaN" | "inf"),
+                    "{tag}: {word} in {}",
+                    path.display()
+                );
             }
             if path.ends_with("summary.json") {
                 let mut summary: serde_json::Value = serde_json::from_str(&text).unwrap();
@@ -88,10 +104,14 @@ pub fn history_difference(a: &Run, b: &Run, link: usize) -> f64 {
     };
     let (sa, sb) = (sorted(a), sorted(b));
     let peak = sb.iter().map(|s| s.1.abs()).fold(0.0, f64::max);
-    sa.iter().zip(&sb).map(|(x, y)| {
-        assert!((x.0 - y.0).abs() < 1e-6, "samples at different angles");
-        (x.1 - y.1).abs()
-    }).fold(0.0, f64::max) / peak
+    sa.iter()
+        .zip(&sb)
+        .map(|(x, y)| {
+            assert!((x.0 - y.0).abs() < 1e-6, "samples at different angles");
+            (x.1 - y.1).abs()
+        })
+        .fold(0.0, f64::max)
+        / peak
 }
 
 /// The natural frequencies (Hz, ascending) of the model frozen at time t: the generalized

@@ -5,9 +5,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use super::super::{
-    GeneralizedAlpha, Integrator, Newmark, RungeKutta, RungeKuttaOptions, State, VERNER_65,
-};
+use super::super::{GeneralizedAlpha, Integrator, Newmark, RungeKutta, RungeKuttaOptions, State, VERNER_65};
 use super::{exact_state, Model};
 
 struct Counting;
@@ -55,11 +53,7 @@ fn advance_allocates_nothing_after_start() {
         Box::new(GeneralizedAlpha::new(2, 0.6)),
         Box::new(RungeKutta::dormand_prince(2)),
         Box::new(RungeKutta::new(2, &VERNER_65, RungeKuttaOptions::default())),
-        Box::new(RungeKutta::new(
-            2,
-            &VERNER_65,
-            RungeKuttaOptions::fixed(0.01),
-        )),
+        Box::new(RungeKutta::new(2, &VERNER_65, RungeKuttaOptions::fixed(0.01))),
     ];
     for mut integrator in integrators {
         // Time-varying matrices: every step evaluates and factors.
@@ -76,12 +70,7 @@ fn advance_allocates_nothing_after_start() {
             }
         });
         assert!(failed.is_none(), "{}: {failed:?}", integrator.name());
-        assert_eq!(
-            count,
-            0,
-            "{} allocated {count} times in 200 calls of advance",
-            integrator.name()
-        );
+        assert_eq!(count, 0, "{} allocated {count} times in 200 calls of advance", integrator.name());
     }
     // Nor does the condition estimate (its workspace is preallocated).
     let mut model = Model::new(2, super::varying_2dof);

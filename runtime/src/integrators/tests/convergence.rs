@@ -7,10 +7,7 @@
 
 use nalgebra::DVector;
 
-use super::super::{
-    AlphaParameters, GeneralizedAlpha, Integrator, LinearSystem, Newmark, RungeKutta,
-    RungeKuttaOptions, State,
-};
+use super::super::{AlphaParameters, GeneralizedAlpha, Integrator, LinearSystem, Newmark, RungeKutta, RungeKuttaOptions, State};
 use super::super::{DORMAND_PRINCE_54, VERNER_65};
 use super::{exact, exact_state, mathieu, max_diff, run, slope, Model};
 
@@ -19,11 +16,7 @@ const T_END: f64 = 5.0;
 const H0: f64 = 0.05;
 
 /// Errors in x and v at T_END against the manufactured exact solution.
-fn errors_vs_exact(
-    make: &dyn Fn() -> Box<dyn Integrator>,
-    fill: fn(f64, &mut LinearSystem),
-    h0: f64,
-) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+fn errors_vs_exact(make: &dyn Fn() -> Box<dyn Integrator>, fill: fn(f64, &mut LinearSystem), h0: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let [x, v, _] = exact(T_END);
     let (x, v) = (DVector::from_row_slice(&x), DVector::from_row_slice(&v));
     let mut hs = Vec::new();
@@ -44,35 +37,18 @@ fn errors_vs_exact(
 fn assert_order(name: &str, problem: &str, hs: &[f64], ex: &[f64], ev: &[f64], order: f64) {
     let e: Vec<f64> = ex.iter().zip(ev).map(|(x, v)| x.max(*v)).collect();
     let (p, px, pv) = (slope(hs, &e), slope(hs, ex), slope(hs, ev));
-    let show = |e: &[f64]| {
-        e.iter()
-            .map(|e| format!("{e:.2e}"))
-            .collect::<Vec<_>>()
-            .join(" ")
-    };
-    eprintln!(
-        "{name:>26} {problem:<9} slope {p:.3} (x {px:.3}, v {pv:.3}); errors {}",
-        show(&e)
-    );
-    assert!(
-        (p - order).abs() <= 0.3,
-        "{name} on {problem}: slope {p:.3}, expected {order}"
-    );
+    let show = |e: &[f64]| e.iter().map(|e| format!("{e:.2e}")).collect::<Vec<_>>().join(" ");
+    eprintln!("{name:>26} {problem:<9} slope {p:.3} (x {px:.3}, v {pv:.3}); errors {}", show(&e));
+    assert!((p - order).abs() <= 0.3, "{name} on {problem}: slope {p:.3}, expected {order}");
 }
 
 /// Makes a fresh integrator for each run.
 type Maker = Box<dyn Fn() -> Box<dyn Integrator>>;
 
 fn implicit_methods(n: usize) -> Vec<(String, Maker)> {
-    let mut methods: Vec<(String, Maker)> = vec![(
-        "newmark average accel.".into(),
-        Box::new(move || Box::new(Newmark::average_acceleration(n))),
-    )];
+    let mut methods: Vec<(String, Maker)> = vec![("newmark average accel.".into(), Box::new(move || Box::new(Newmark::average_acceleration(n))))];
     for rho in [0.0, 0.5, 0.9, 1.0] {
-        methods.push((
-            format!("generalized-α ρ∞ = {rho}"),
-            Box::new(move || Box::new(GeneralizedAlpha::new(n, rho))),
-        ));
+        methods.push((format!("generalized-α ρ∞ = {rho}"), Box::new(move || Box::new(GeneralizedAlpha::new(n, rho)))));
     }
     methods
 }
@@ -108,24 +84,12 @@ fn newmark_with_gamma_above_half_is_first_order() {
 fn implicit_methods_are_second_order_on_mathieu() {
     let start = || State::new(0.0, DVector::from_element(1, 1.0), DVector::zeros(1));
     let mut reference = RungeKutta::new(1, &VERNER_65, RungeKuttaOptions::fixed(1.0));
-    let reference = run(
-        &mut reference,
-        &mut Model::new(1, mathieu),
-        start(),
-        T_END,
-        100_000,
-    );
+    let reference = run(&mut reference, &mut Model::new(1, mathieu), start(), T_END, 100_000);
     for (name, make) in implicit_methods(1) {
         let (mut hs, mut ex, mut ev) = (Vec::new(), Vec::new(), Vec::new());
         for level in 0..4 {
             let steps = 100 << level;
-            let end = run(
-                make().as_mut(),
-                &mut Model::new(1, mathieu),
-                start(),
-                T_END,
-                steps,
-            );
+            let end = run(make().as_mut(), &mut Model::new(1, mathieu), start(), T_END, steps);
             hs.push(T_END / steps as f64);
             ex.push(max_diff(&end.x, &reference.x));
             ev.push(max_diff(&end.v, &reference.v));
@@ -137,14 +101,9 @@ fn implicit_methods_are_second_order_on_mathieu() {
 #[test]
 fn runge_kutta_pairs_have_their_order_at_fixed_steps() {
     for (tab, h0) in [(&DORMAND_PRINCE_54, 0.125), (&VERNER_65, 0.16)] {
-        let make = || {
-            Box::new(RungeKutta::new(2, tab, RungeKuttaOptions::fixed(1.0))) as Box<dyn Integrator>
-        };
+        let make = || Box::new(RungeKutta::new(2, tab, RungeKuttaOptions::fixed(1.0))) as Box<dyn Integrator>;
         for (problem, fill) in [
-            (
-                "constant",
-                super::constant_2dof as fn(f64, &mut LinearSystem),
-            ),
+            ("constant", super::constant_2dof as fn(f64, &mut LinearSystem)),
             ("varying", super::varying_2dof),
         ] {
             let (hs, ex, ev) = errors_vs_exact(&make, fill, h0);
@@ -179,17 +138,13 @@ fn adaptive_runge_kutta_meets_the_tolerance() {
             }
             assert!((state.t - T_END).abs() < 1e-15);
             let error = max_diff(&state.x, &x).max(max_diff(&state.v, &v));
-            eprintln!("{:>20} tol {tol:.0e}: error {error:.2e} ({:.1} tol), {accepted} steps, {rejected} rejected", tab.name, error / tol);
-            assert!(
-                error < 10.0 * tol,
-                "{}: error {error:e} at tolerance {tol:e}",
-                tab.name
+            eprintln!(
+                "{:>20} tol {tol:.0e}: error {error:.2e} ({:.1} tol), {accepted} steps, {rejected} rejected",
+                tab.name,
+                error / tol
             );
-            assert!(
-                error < previous,
-                "{}: error did not fall with the tolerance",
-                tab.name
-            );
+            assert!(error < 10.0 * tol, "{}: error {error:e} at tolerance {tol:e}", tab.name);
+            assert!(error < previous, "{}: error did not fall with the tolerance", tab.name);
             previous = error;
         }
     }
@@ -226,12 +181,7 @@ fn alpha_parameters_follow_chung_hulbert() {
 fn generalized_alpha_mass_at_alpha_m_is_first_order() {
     use nalgebra::DMatrix;
     for rho in [0.0, 0.5] {
-        let AlphaParameters {
-            alpha_m,
-            alpha_f,
-            beta,
-            gamma,
-        } = AlphaParameters::chung_hulbert(rho);
+        let AlphaParameters { alpha_m, alpha_f, beta, gamma } = AlphaParameters::chung_hulbert(rho);
         let [x, v, _] = exact(T_END);
         let (x_end, v_end) = (DVector::from_row_slice(&x), DVector::from_row_slice(&v));
         let (mut hs, mut ex, mut ev) = (Vec::new(), Vec::new(), Vec::new());
@@ -241,20 +191,13 @@ fn generalized_alpha_mass_at_alpha_m_is_first_order() {
             let (mut sm, mut sf) = (LinearSystem::zeros(2), LinearSystem::zeros(2));
             let mut s = exact_state(0.0);
             super::varying_2dof(0.0, &mut sf);
-            s.a = sf
-                .mass
-                .clone()
-                .lu()
-                .solve(&(&sf.force - &sf.damping * &s.v - &sf.stiffness * &s.x))
-                .unwrap();
+            s.a = sf.mass.clone().lu().solve(&(&sf.force - &sf.damping * &s.v - &sf.stiffness * &s.x)).unwrap();
             for i in 0..steps {
                 let t = i as f64 * h;
                 super::varying_2dof(t + (1.0 - alpha_m) * h, &mut sm);
                 super::varying_2dof(t + (1.0 - alpha_f) * h, &mut sf);
                 let m = &sm.mass;
-                let eff: DMatrix<f64> = m * (1.0 - alpha_m)
-                    + &sf.damping * ((1.0 - alpha_f) * gamma * h)
-                    + &sf.stiffness * ((1.0 - alpha_f) * beta * h * h);
+                let eff: DMatrix<f64> = m * (1.0 - alpha_m) + &sf.damping * ((1.0 - alpha_f) * gamma * h) + &sf.stiffness * ((1.0 - alpha_f) * beta * h * h);
                 let xt = &s.x + (&s.v * h + &s.a * ((0.5 - beta) * h * h)) * (1.0 - alpha_f);
                 let vt = &s.v + &s.a * ((1.0 - alpha_f) * (1.0 - gamma) * h);
                 let rhs = &sf.force - m * &s.a * alpha_m - &sf.damping * vt - &sf.stiffness * xt;
@@ -271,10 +214,7 @@ fn generalized_alpha_mass_at_alpha_m_is_first_order() {
         let p = slope(&hs, &e);
         eprintln!(
             "  gen.-α ρ∞ = {rho}, M at t_(n+1-α_m): slope {p:.3}; errors {}",
-            e.iter()
-                .map(|e| format!("{e:.2e}"))
-                .collect::<Vec<_>>()
-                .join(" ")
+            e.iter().map(|e| format!("{e:.2e}")).collect::<Vec<_>>().join(" ")
         );
         assert!((p - 1.0).abs() <= 0.3, "slope {p}");
     }

@@ -7,15 +7,9 @@ use super::Model;
 
 /// A 3-DOF spring chain, constant M and K, C = 0, f = 0: ω ≈ 0.6, 1.5, 2.3 rad/s.
 fn chain(_t: f64, sys: &mut LinearSystem) {
-    sys.mass
-        .copy_from(&DMatrix::from_diagonal(&DVector::from_row_slice(&[
-            1.0, 2.0, 1.5,
-        ])));
-    sys.stiffness.copy_from(&DMatrix::from_row_slice(
-        3,
-        3,
-        &[3.0, -1.5, 0.0, -1.5, 4.0, -2.5, 0.0, -2.5, 4.5],
-    ));
+    sys.mass.copy_from(&DMatrix::from_diagonal(&DVector::from_row_slice(&[1.0, 2.0, 1.5])));
+    sys.stiffness
+        .copy_from(&DMatrix::from_row_slice(3, 3, &[3.0, -1.5, 0.0, -1.5, 4.0, -2.5, 0.0, -2.5, 4.5]));
     sys.damping.fill(0.0);
     sys.force.fill(0.0);
 }
@@ -34,21 +28,14 @@ fn average_acceleration_conserves_energy() {
     let mut sys = LinearSystem::zeros(3);
     chain(0.0, &mut sys);
     let mut model = Model::new(3, chain);
-    let mut state = State::new(
-        0.0,
-        DVector::from_row_slice(&[1.0, -0.5, 0.25]),
-        DVector::from_row_slice(&[0.0, 0.3, -0.7]),
-    );
+    let mut state = State::new(0.0, DVector::from_row_slice(&[1.0, -0.5, 0.25]), DVector::from_row_slice(&[0.0, 0.3, -0.7]));
     let mut newmark = Newmark::average_acceleration(3);
     newmark.start(&mut model, &mut state).unwrap();
     let e0 = energy(&sys, &state);
     let mut drift = 0.0_f64;
     let mut factorizations = 0;
     for _ in 0..100_000 {
-        factorizations += newmark
-            .advance(&mut model, &mut state, 0.1)
-            .unwrap()
-            .factorizations;
+        factorizations += newmark.advance(&mut model, &mut state, 0.1).unwrap().factorizations;
         drift = drift.max(((energy(&sys, &state) - e0) / e0).abs());
     }
     eprintln!("average acceleration: max relative energy drift over 1e5 steps {drift:.2e}");
@@ -84,11 +71,7 @@ fn spectral_radius(integrator: &mut dyn Integrator, omega_h: f64) -> f64 {
         amplification[(2, j)] = h * h * state.a[0];
     }
     balance(&mut amplification);
-    amplification
-        .complex_eigenvalues()
-        .iter()
-        .map(|z| z.norm())
-        .fold(0.0, f64::max)
+    amplification.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max)
 }
 
 /// Parlett–Reinsch balancing: a diagonal similarity by powers of 2 (exact in floating point)
@@ -133,20 +116,14 @@ fn generalized_alpha_damps_high_frequencies_to_rho_infinity() {
         let mut ga = GeneralizedAlpha::new(1, rho);
         let at_infinity = spectral_radius(&mut ga, 1e6);
         eprintln!("generalized-α ρ∞ = {rho}: spectral radius at ωh = 1e6 {at_infinity:.6}");
-        assert!(
-            (at_infinity - rho).abs() < 1e-3,
-            "ρ∞ = {rho}: ρ(1e6) = {at_infinity}"
-        );
+        assert!((at_infinity - rho).abs() < 1e-3, "ρ∞ = {rho}: ρ(1e6) = {at_infinity}");
         let mut previous = f64::INFINITY;
         for e in -8..=12 {
             let omega_h = 10f64.powf(e as f64 / 2.0);
             let r = spectral_radius(&mut ga, omega_h);
             assert!(r <= 1.0 + 1e-9, "ρ∞ = {rho}: ρ({omega_h:e}) = {r} > 1");
             // Dissipation only grows with ωh (for ρ∞ < 1).
-            assert!(
-                r <= previous + 1e-3,
-                "ρ∞ = {rho}: not monotone at ωh = {omega_h:e}"
-            );
+            assert!(r <= previous + 1e-3, "ρ∞ = {rho}: not monotone at ωh = {omega_h:e}");
             previous = r;
         }
     }
@@ -154,9 +131,6 @@ fn generalized_alpha_damps_high_frequencies_to_rho_infinity() {
     let mut newmark = Newmark::average_acceleration(1);
     for omega_h in [1e-2, 1.0, 1e2, 1e6] {
         let r = spectral_radius(&mut newmark, omega_h);
-        assert!(
-            (r - 1.0).abs() < 1e-9,
-            "average acceleration ρ({omega_h:e}) = {r}"
-        );
+        assert!((r - 1.0).abs() < 1e-9, "average acceleration ρ({omega_h:e}) = {r}");
     }
 }

@@ -9,8 +9,7 @@ use super::super::lu::{CachedLu, Lu, Singular};
 fn matrix_and_vector(max_n: usize) -> impl Strategy<Value = (DMatrix<f64>, DVector<f64>)> {
     (1..=max_n).prop_flat_map(|n| {
         (
-            proptest::collection::vec(-1.0..1.0_f64, n * n)
-                .prop_map(move |v| DMatrix::from_vec(n, n, v)),
+            proptest::collection::vec(-1.0..1.0_f64, n * n).prop_map(move |v| DMatrix::from_vec(n, n, v)),
             proptest::collection::vec(-1.0..1.0_f64, n).prop_map(DVector::from_vec),
         )
     })
@@ -72,10 +71,7 @@ fn condition_estimate_of_hilbert_matrix() {
 #[test]
 fn detects_singular_matrices() {
     let mut lu = Lu::new(3);
-    assert_eq!(
-        lu.factor(&DMatrix::zeros(3, 3)),
-        Err(Singular { column: 0 })
-    );
+    assert_eq!(lu.factor(&DMatrix::zeros(3, 3)), Err(Singular { column: 0 }));
     // Third column = first + 2 × second: exactly rank 2 in real arithmetic, and the pivot
     // left after rounding is ~1e-16 of the column.
     let a = DMatrix::from_row_slice(3, 3, &[1.0, 0.3, 1.6, 0.7, -2.0, -3.3, 0.1, 0.9, 1.9]);
@@ -157,12 +153,18 @@ fn issue7_a_graded_regular_matrix_is_not_declared_singular() {
     let d = DVector::from_fn(n, |i, _| 10f64.powi(2 * i as i32 - 12));
     let a = DMatrix::from_fn(n, n, |i, j| b[(i, j)] / (d[i] * d[j]));
     let mut plain = Lu::new(n);
-    assert!(matches!(plain.factor(&a), Err(Singular { .. })), "the unequilibrated LU now factors it: update this test");
+    assert!(
+        matches!(plain.factor(&a), Err(Singular { .. })),
+        "the unequilibrated LU now factors it: update this test"
+    );
     let mut lu = CachedLu::new(n);
     lu.factor(&a).unwrap();
     let c = lu.condition_numbers().unwrap();
     let (kappa_a, kappa_b) = (kappa1(&a), kappa1(&b));
-    eprintln!("κ₁(A) = {kappa_a:.3e}, estimate {:.3e}; κ₁(DAD) estimate {:.3e}, κ₁(B) = {kappa_b:.3e}", c.assembled, c.equilibrated);
+    eprintln!(
+        "κ₁(A) = {kappa_a:.3e}, estimate {:.3e}; κ₁(DAD) estimate {:.3e}, κ₁(B) = {kappa_b:.3e}",
+        c.assembled, c.equilibrated
+    );
     assert!(c.assembled <= kappa_a * (1.0 + 1e-8) && c.assembled >= kappa_a / 10.0);
     // Powers of two leave DAD within a factor 2 of B in each row and column.
     assert!(c.equilibrated < 4.0 * kappa_b, "{c:?}");

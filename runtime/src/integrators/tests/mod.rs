@@ -24,11 +24,7 @@ pub(super) struct Model<F: FnMut(f64, &mut LinearSystem)> {
 
 impl<F: FnMut(f64, &mut LinearSystem)> Model<F> {
     pub fn new(n: usize, fill: F) -> Self {
-        Model {
-            n,
-            fill,
-            evaluations: 0,
-        }
+        Model { n, fill, evaluations: 0 }
     }
 }
 
@@ -52,10 +48,7 @@ pub(super) fn exact(t: f64) -> [[f64; 2]; 3] {
     let e = (-0.2 * t).exp();
     let x = [s13 + 0.5 * c07, e * c21];
     let v = [1.3 * c13 - 0.35 * s07, e * (-0.2 * c21 - 2.1 * s21)];
-    let a = [
-        -1.69 * s13 - 0.245 * c07,
-        e * ((0.04 - 4.41) * c21 + 0.84 * s21),
-    ];
+    let a = [-1.69 * s13 - 0.245 * c07, e * ((0.04 - 4.41) * c21 + 0.84 * s21)];
     [x, v, a]
 }
 
@@ -72,9 +65,7 @@ fn manufacture_force(t: f64, sys: &mut LinearSystem) {
     let [x, v, a] = exact(t);
     for i in 0..2 {
         sys.force[i] = (0..2)
-            .map(|j| {
-                sys.mass[(i, j)] * a[j] + sys.damping[(i, j)] * v[j] + sys.stiffness[(i, j)] * x[j]
-            })
+            .map(|j| sys.mass[(i, j)] * a[j] + sys.damping[(i, j)] * v[j] + sys.stiffness[(i, j)] * x[j])
             .sum();
     }
 }
@@ -92,28 +83,10 @@ pub(super) fn constant_2dof(t: f64, sys: &mut LinearSystem) {
 /// (gyroscopic) part, K(t) with parametric excitation, forced so that [`exact`] solves it.
 pub(super) fn varying_2dof(t: f64, sys: &mut LinearSystem) {
     let m12 = 0.3 * (0.5 * t).cos();
-    set2(
-        &mut sys.mass,
-        [
-            [2.0 + 0.5 * t.sin(), m12],
-            [m12, 1.0 + 0.2 * (2.0 * t).sin()],
-        ],
-    );
-    set2(
-        &mut sys.damping,
-        [
-            [0.2 + 0.1 * t.cos(), 0.05 + 0.1 * t.sin()],
-            [-0.05 - 0.1 * t.sin(), 0.1],
-        ],
-    );
+    set2(&mut sys.mass, [[2.0 + 0.5 * t.sin(), m12], [m12, 1.0 + 0.2 * (2.0 * t).sin()]]);
+    set2(&mut sys.damping, [[0.2 + 0.1 * t.cos(), 0.05 + 0.1 * t.sin()], [-0.05 - 0.1 * t.sin(), 0.1]]);
     let k12 = -1.0 - 0.5 * t.sin();
-    set2(
-        &mut sys.stiffness,
-        [
-            [5.0 + (1.5 * t).cos(), k12],
-            [k12, 3.0 + 0.5 * (3.0 * t).cos()],
-        ],
-    );
+    set2(&mut sys.stiffness, [[5.0 + (1.5 * t).cos(), k12], [k12, 3.0 + 0.5 * (3.0 * t).cos()]]);
     manufacture_force(t, sys);
 }
 
@@ -132,13 +105,7 @@ pub(super) fn exact_state(t: f64) -> State {
 }
 
 /// Integrates from `state` to `t_end` in `steps` equal calls of `advance`.
-pub(super) fn run(
-    integrator: &mut dyn Integrator,
-    dynamics: &mut dyn Dynamics,
-    mut state: State,
-    t_end: f64,
-    steps: usize,
-) -> State {
+pub(super) fn run(integrator: &mut dyn Integrator, dynamics: &mut dyn Dynamics, mut state: State, t_end: f64, steps: usize) -> State {
     integrator.start(dynamics, &mut state).unwrap();
     let t0 = state.t;
     let h = (t_end - t0) / steps as f64;

@@ -3,10 +3,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::super::{
-    GeneralizedAlpha, Integrator, IntegratorError, LinearSystem, Newmark, RungeKutta,
-    RungeKuttaOptions, State,
-};
+use super::super::{GeneralizedAlpha, Integrator, IntegratorError, LinearSystem, Newmark, RungeKutta, RungeKuttaOptions, State};
 use super::{exact_state, Model};
 
 /// Two modes ω = 1 and ω = 1e4 (ratio 10⁴, like bending next to axial), coupled in the
@@ -56,41 +53,22 @@ fn implicit_methods_are_stable_far_beyond_the_stiff_period() {
     // to round-off).
     let mut newmark = Newmark::average_acceleration(2);
     for &(t, slow, fast) in &run_stiff(&mut newmark) {
-        assert!(
-            (slow - t.cos()).abs() < 0.05,
-            "newmark slow mode at t = {t}: {slow} vs {}",
-            t.cos()
-        );
-        assert!(
-            fast.abs() <= 1e-3 * (1.0 + 1e-9),
-            "newmark fast mode at t = {t}: {fast}"
-        );
+        assert!((slow - t.cos()).abs() < 0.05, "newmark slow mode at t = {t}: {slow} vs {}", t.cos());
+        assert!(fast.abs() <= 1e-3 * (1.0 + 1e-9), "newmark fast mode at t = {t}: {fast}");
     }
     for rho in [0.0, 0.5, 0.9] {
         let trace = run_stiff(&mut GeneralizedAlpha::new(2, rho));
-        let worst = trace
-            .iter()
-            .map(|&(t, slow, _)| (slow - t.cos()).abs())
-            .fold(0.0, f64::max);
+        let worst = trace.iter().map(|&(t, slow, _)| (slow - t.cos()).abs()).fold(0.0, f64::max);
         eprintln!(
             "ρ∞ = {rho}: worst slow-mode error {worst:.3e}, fast mode at the end {:.1e}",
             trace.last().unwrap().2
         );
         for &(t, slow, fast) in &trace {
-            assert!(
-                (slow - t.cos()).abs() < 0.25,
-                "ρ∞ = {rho}, slow mode at t = {t}: {slow}"
-            );
-            assert!(
-                fast.abs() <= 1e-3 * (1.0 + 1e-9),
-                "ρ∞ = {rho}, fast mode at t = {t}: {fast}"
-            );
+            assert!((slow - t.cos()).abs() < 0.25, "ρ∞ = {rho}, slow mode at t = {t}: {slow}");
+            assert!(fast.abs() <= 1e-3 * (1.0 + 1e-9), "ρ∞ = {rho}, fast mode at t = {t}: {fast}");
         }
         let (_, _, fast_end) = *trace.last().unwrap();
-        assert!(
-            fast_end.abs() < 1e-12,
-            "ρ∞ = {rho}: the stiff mode was not damped out ({fast_end:e})"
-        );
+        assert!(fast_end.abs() < 1e-12, "ρ∞ = {rho}: the stiff mode was not damped out ({fast_end:e})");
     }
 }
 
@@ -107,17 +85,13 @@ fn runge_kutta_reports_a_stiff_problem() {
     let mut rk = RungeKutta::new(2, &super::super::DORMAND_PRINCE_54, options);
     rk.start(&mut model, &mut state).unwrap();
     let error = rk.advance(&mut model, &mut state, 1.0).unwrap_err();
-    assert!(
-        matches!(error, IntegratorError::TooManySteps { steps: 1000, .. }),
-        "{error:?}"
-    );
-    assert!(error.to_string().contains("an implicit integrator (newmark or generalized-alpha) takes any step"));
+    assert!(matches!(error, IntegratorError::TooManySteps { steps: 1000, .. }), "{error:?}");
+    assert!(error
+        .to_string()
+        .contains("an implicit integrator (newmark or generalized-alpha) takes any step"));
     // The state is the last accepted step, still finite and short of the goal.
     assert!(state.t > 0.0 && state.t < 1.0 && state.x.iter().all(|x| x.is_finite()));
-    eprintln!(
-        "dormand-prince on the stiff pair: gave up at t = {:.3e} s: {error}",
-        state.t
-    );
+    eprintln!("dormand-prince on the stiff pair: gave up at t = {:.3e} s: {error}", state.t);
 }
 
 #[test]
@@ -131,19 +105,12 @@ fn runge_kutta_reports_a_collapsing_step() {
         sys.force[0] = 0.0;
     });
     // With K = −2/(1 − t)², x = 1/(1 − t) (x₀ = 1, v₀ = 1) is the solution: it blows up at t = 1.
-    let mut state = State::new(
-        0.0,
-        DVector::from_element(1, 1.0),
-        DVector::from_element(1, 1.0),
-    );
+    let mut state = State::new(0.0, DVector::from_element(1, 1.0), DVector::from_element(1, 1.0));
     let mut rk = RungeKutta::dormand_prince(1);
     rk.start(&mut model, &mut state).unwrap();
     let error = rk.advance(&mut model, &mut state, 2.0).unwrap_err();
     assert!(
-        matches!(
-            error,
-            IntegratorError::StepSizeTooSmall { .. } | IntegratorError::NonFinite { .. }
-        ),
+        matches!(error, IntegratorError::StepSizeTooSmall { .. } | IntegratorError::NonFinite { .. }),
         "{error:?}"
     );
     eprintln!("dormand-prince on a blow-up at t = 1: {error}");
@@ -157,14 +124,8 @@ fn factorisations_are_reused_only_while_nothing_changes() {
     let mut state = exact_state(0.0);
     let mut ga = GeneralizedAlpha::new(2, 0.8);
     ga.start(&mut model, &mut state).unwrap();
-    let count = |ga: &mut GeneralizedAlpha,
-                 model: &mut dyn super::super::Dynamics,
-                 state: &mut State,
-                 h: f64,
-                 steps: usize| {
-        (0..steps)
-            .map(|_| ga.advance(model, state, h).unwrap().factorizations)
-            .sum::<usize>()
+    let count = |ga: &mut GeneralizedAlpha, model: &mut dyn super::super::Dynamics, state: &mut State, h: f64, steps: usize| {
+        (0..steps).map(|_| ga.advance(model, state, h).unwrap().factorizations).sum::<usize>()
     };
     assert_eq!(count(&mut ga, &mut model, &mut state, 0.01, 50), 1);
     assert_eq!(count(&mut ga, &mut model, &mut state, 0.02, 50), 1);
@@ -196,27 +157,12 @@ fn singular_and_non_finite_are_reported_with_their_time() {
     let mut state = State::new(0.0, DVector::zeros(1), DVector::zeros(1));
     let mut newmark = Newmark::average_acceleration(1);
     newmark.start(&mut model, &mut state).unwrap();
-    assert_eq!(
-        newmark
-            .advance(&mut model, &mut state, 0.5)
-            .map(|s| s.accepted),
-        Ok(1)
-    );
+    assert_eq!(newmark.advance(&mut model, &mut state, 0.5).map(|s| s.accepted), Ok(1));
     let before = state.clone();
-    assert_eq!(
-        newmark.advance(&mut model, &mut state, 0.5),
-        Err(IntegratorError::Singular { time: 1.0 })
-    );
-    assert_eq!(
-        (state.t, state.x[0]),
-        (before.t, before.x[0]),
-        "state changed by a failed step"
-    );
+    assert_eq!(newmark.advance(&mut model, &mut state, 0.5), Err(IntegratorError::Singular { time: 1.0 }));
+    assert_eq!((state.t, state.x[0]), (before.t, before.x[0]), "state changed by a failed step");
     state.t = 2.5;
-    assert_eq!(
-        newmark.advance(&mut model, &mut state, 0.5),
-        Err(IntegratorError::NonFinite { time: 3.0 })
-    );
+    assert_eq!(newmark.advance(&mut model, &mut state, 0.5), Err(IntegratorError::NonFinite { time: 3.0 }));
 }
 
 /// Issue 7: a stiff problem whose fast mode is damped, as Rayleigh damping damps the axial
@@ -236,15 +182,24 @@ fn issue7_runge_kutta_detects_a_step_held_by_stability() {
         for rtol in [1e-4, 1e-8] {
             let mut state = State::new(0.0, DVector::from_row_slice(&[1.0, 0.5]), DVector::zeros(2));
             let mut model = Model::new(2, damped);
-            let options = RungeKuttaOptions { rtol, atol: rtol, ..RungeKuttaOptions::default() };
+            let options = RungeKuttaOptions {
+                rtol,
+                atol: rtol,
+                ..RungeKuttaOptions::default()
+            };
             let mut rk = RungeKutta::new(2, tab, options);
             rk.start(&mut model, &mut state).unwrap();
             let error = rk.advance(&mut model, &mut state, 10.0).unwrap_err();
-            let IntegratorError::Stiff { steps, h_lambda, .. } = error else { panic!("{error:?}") };
+            let IntegratorError::Stiff { steps, h_lambda, .. } = error else {
+                panic!("{error:?}")
+            };
             assert_eq!(steps, 500);
             assert!((h_lambda / reach - 1.0).abs() < 0.1, "{} at rtol {rtol:e}: h|λ| = {h_lambda}", tab.name);
             assert!(error.to_string().contains("stiff problem — use an implicit integrator"));
-            eprintln!("{} at rtol {rtol:e}: stiff at t = {:.3e}, h|λ| = {h_lambda:.2} (reach {reach:.2})", tab.name, state.t);
+            eprintln!(
+                "{} at rtol {rtol:e}: stiff at t = {:.3e}, h|λ| = {h_lambda:.2} (reach {reach:.2})",
+                tab.name, state.t
+            );
         }
     }
 }

@@ -12,19 +12,10 @@ struct Tree {
 
 /// All rooted trees with at most `p` vertices, each exactly once.
 fn trees(p: usize) -> Vec<Tree> {
-    let mut all = vec![Tree {
-        order: 1,
-        children: vec![],
-    }];
+    let mut all = vec![Tree { order: 1, children: vec![] }];
     for order in 2..=p {
         // Multisets of smaller trees whose orders sum to order − 1: non-increasing indices.
-        fn multisets(
-            all: &[Tree],
-            remaining: usize,
-            max_index: usize,
-            prefix: &mut Vec<usize>,
-            out: &mut Vec<Vec<usize>>,
-        ) {
+        fn multisets(all: &[Tree], remaining: usize, max_index: usize, prefix: &mut Vec<usize>, out: &mut Vec<Vec<usize>>) {
             if remaining == 0 {
                 out.push(prefix.clone());
                 return;
@@ -46,12 +37,7 @@ fn trees(p: usize) -> Vec<Tree> {
 
 /// γ(τ) = |τ| Π γ(children).
 fn density(all: &[Tree], t: usize) -> f64 {
-    all[t].order as f64
-        * all[t]
-            .children
-            .iter()
-            .map(|&u| density(all, u))
-            .product::<f64>()
+    all[t].order as f64 * all[t].children.iter().map(|&u| density(all, u)).product::<f64>()
 }
 
 /// The stage vector Ψ(τ)ᵢ = Π_children (A Ψ(child))ᵢ.
@@ -73,11 +59,7 @@ fn defects(tab: &Tableau, weights: &[f64], p: usize) -> (f64, f64) {
     let mut up_to_p = 0.0_f64;
     let mut next = 0.0_f64;
     for t in 0..all.len() {
-        let phi: f64 = weights
-            .iter()
-            .zip(stage_weights(tab, &all, t))
-            .map(|(b, psi)| b * psi)
-            .sum();
+        let phi: f64 = weights.iter().zip(stage_weights(tab, &all, t)).map(|(b, psi)| b * psi).sum();
         let defect = (phi - 1.0 / density(&all, t)).abs();
         if all[t].order <= p {
             up_to_p = up_to_p.max(defect);
@@ -92,9 +74,7 @@ fn defects(tab: &Tableau, weights: &[f64], p: usize) -> (f64, f64) {
 fn tree_counts_match_butcher() {
     // 1, 1, 2, 4, 9, 20, 48 trees of orders 1..7 (OEIS A000081).
     let all = trees(7);
-    let counts: Vec<usize> = (1..=7)
-        .map(|p| all.iter().filter(|t| t.order == p).count())
-        .collect();
+    let counts: Vec<usize> = (1..=7).map(|p| all.iter().filter(|t| t.order == p).count()).collect();
     assert_eq!(counts, [1, 1, 2, 4, 9, 20, 48]);
 }
 
@@ -104,34 +84,23 @@ fn check(tab: &Tableau) {
     for i in 0..s {
         assert_eq!(tab.a[i].len(), i, "row {i} of A");
         let row_sum: f64 = tab.a[i].iter().sum();
-        assert!(
-            (row_sum - tab.c[i]).abs() < 1e-14,
-            "{}: c[{i}] ≠ Σ a[{i}]",
-            tab.name
-        );
+        assert!((row_sum - tab.c[i]).abs() < 1e-14, "{}: c[{i}] ≠ Σ a[{i}]", tab.name);
     }
     // Tolerance 1e-13: rational coefficients rounded to double, products of up to 6 of them
     // of size ≤ 12; a wrong digit in a coefficient gives defects ≥ 1e-6.
     let (p, q) = (tab.order as usize, tab.embedded_order as usize);
     let (main, main_next) = defects(tab, tab.b, p);
     let (embedded, embedded_next) = defects(tab, tab.b_hat, q);
-    eprintln!("{}: order-{p} defect {main:.1e} (order {}: {main_next:.1e}); embedded order-{q} defect {embedded:.1e} (order {}: {embedded_next:.1e})", tab.name, p + 1, q + 1);
-    assert!(
-        main < 1e-13,
-        "{}: the propagated solution is not of order {p}",
-        tab.name
+    eprintln!(
+        "{}: order-{p} defect {main:.1e} (order {}: {main_next:.1e}); embedded order-{q} defect {embedded:.1e} (order {}: {embedded_next:.1e})",
+        tab.name,
+        p + 1,
+        q + 1
     );
-    assert!(
-        embedded < 1e-13,
-        "{}: the embedded solution is not of order {q}",
-        tab.name
-    );
+    assert!(main < 1e-13, "{}: the propagated solution is not of order {p}", tab.name);
+    assert!(embedded < 1e-13, "{}: the embedded solution is not of order {q}", tab.name);
     // Exactly those orders: otherwise the error estimate would estimate nothing.
-    assert!(
-        main_next > 1e-6 && embedded_next > 1e-6,
-        "{}: orders higher than claimed",
-        tab.name
-    );
+    assert!(main_next > 1e-6 && embedded_next > 1e-6, "{}: orders higher than claimed", tab.name);
 }
 
 #[test]
