@@ -39,10 +39,13 @@ pub struct Block {
 
 const FRAME: [Var; 2] = [Var::C, Var::S];
 
+/// A block's name, object, doc line, parameters, local value and global value.
+type BlockRow = (&'static str, &'static str, &'static str, Vec<Var>, Matrix, Matrix);
+
 /// The blocks of an element, local then global, each with its fixed signature.
 pub fn blocks(e: &Element) -> Vec<Block> {
     use Var::*;
-    let local: Vec<(&str, &'static str, &'static str, Vec<Var>, Matrix, Matrix)> = vec![
+    let local: Vec<BlockRow> = vec![
         ("mass", "M_D", "Mass matrix M_D, the coefficient of s''", vec![L, M], e.eom.mass.clone(), e.global.mass.clone()),
         (
             "gyroscopic",

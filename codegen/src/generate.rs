@@ -25,8 +25,11 @@ pub struct GeneratedFile {
     pub contents: String,
 }
 
+/// The operation count of one kernel: (element module, kernel name, count).
+pub type KernelCost = (String, String, OpCount);
+
 /// Every file of `generated/src`, with the operation counts of each kernel.
-pub fn kernel_crate() -> Result<(Vec<GeneratedFile>, Vec<(String, String, OpCount)>), String> {
+pub fn kernel_crate() -> Result<(Vec<GeneratedFile>, Vec<KernelCost>), String> {
     let mut files = Vec::new();
     let mut costs = Vec::new();
     for spec in CHECKED_IN {

@@ -458,13 +458,13 @@ impl Poly {
                 out.add_term(m.clone(), c.clone());
                 continue;
             }
-            if !powers.contains_key(&e) {
+            if let std::collections::btree_map::Entry::Vacant(slot) = powers.entry(e) {
                 let p = if e > 0 {
                     value.pow(e as u32)
                 } else {
                     Poly::one().div(&value.pow((-e) as u32))?
                 };
-                powers.insert(e, p);
+                slot.insert(p);
             }
             let rest = Poly::term(c.clone(), m.with_exponent(v, 0));
             out.add_assign(&rest.mul(&powers[&e]));

@@ -248,11 +248,11 @@ impl Reduction {
         // The reciprocal condition number of G_D, judged against its value when chosen.
         let now = w.lu.rcond();
         if self.initial_ratio == 0.0 {
-            if !(now > 1e-12) {
+            if now.is_nan() || now <= 1e-12 {
                 return Err(format!("the constraints are singular here (reciprocal condition {now:.3e})"));
             }
             self.initial_ratio = now;
-        } else if !(now > ratio * self.initial_ratio) {
+        } else if now.is_nan() || now <= ratio * self.initial_ratio {
             return Err(format!("reciprocal condition of G_D {now:.3e}, was {:.3e} when chosen", self.initial_ratio));
         }
         // G_D X = G_I and its time derivatives: X' = G_D⁻¹(Ġ_I − Ġ_D X),

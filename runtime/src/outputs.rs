@@ -226,8 +226,11 @@ pub struct RunInfo<'a> {
     pub warnings: Vec<String>,
 }
 
+/// A link's name, its (peak positive, peak negative) bending and its axial microstrain.
+pub type StrainPeaks = (&'static str, (f64, f64), (f64, f64));
+
 /// Per link: (peak positive, peak negative) bending and axial microstrain.
-pub fn strain_peaks(sys: &System, result: &RunResult) -> Vec<(&'static str, (f64, f64), (f64, f64))> {
+pub fn strain_peaks(sys: &System, result: &RunResult) -> Vec<StrainPeaks> {
     sys.model
         .links
         .iter()

@@ -170,7 +170,7 @@ fn buckling_section(md: &mut String, sys: &System, result: &RunResult) {
     }
 }
 
-fn experiment_section(md: &mut String, t: &toml::Table, peaks: &[(&str, (f64, f64), (f64, f64))], rpm: f64) {
+fn experiment_section(md: &mut String, t: &toml::Table, peaks: &[crate::outputs::StrainPeaks], rpm: f64) {
     let Some(rows) = table(t, "table_1") else { return };
     let row = rows
         .iter()

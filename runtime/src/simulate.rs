@@ -313,7 +313,7 @@ impl ConditionReport {
         });
         r.samples += 1;
         r.assembled = r.assembled.max(c.assembled);
-        if !(c.equilibrated <= r.equilibrated) {
+        if c.equilibrated.is_nan() || r.equilibrated.is_nan() || c.equilibrated > r.equilibrated {
             r.equilibrated = c.equilibrated;
             r.at_crank_deg = crank_deg;
         }

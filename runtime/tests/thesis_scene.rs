@@ -63,7 +63,7 @@ fn the_thesis_scene_reaches_a_steady_state_and_writes_every_output() {
         .all(|r| r[2].parse::<f64>().unwrap().is_finite() && r[3].parse::<f64>().unwrap().is_finite()));
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let revs = summary["revolutions_to_steady_state"].as_u64().unwrap();
-    assert!(revs >= 2 && revs < 200, "{revs}");
+    assert!((2..200).contains(&revs), "{revs}");
     assert!(summary["steady_change"].as_f64().unwrap() < summary["steady_tolerance"].as_f64().unwrap());
     // The coupler and output links bend; the scene declares the input link rigid.
     let peaks = &summary["peak_strains"];

@@ -492,13 +492,8 @@ fn fine_meshes() {
         peaks.iter().map(|p| p.1).collect::<Vec<_>>()
     );
     for (element, _, p) in &peaks[..2] {
-        for j in 0..3 {
-            assert!(
-                (p[j] / peaks[2].2[j] - 1.0).abs() < 1e-3,
-                "{element} link {j}: {} vs septic {}",
-                p[j],
-                peaks[2].2[j]
-            );
+        for (j, (value, septic)) in p.iter().zip(&peaks[2].2).enumerate() {
+            assert!((value / septic - 1.0).abs() < 1e-3, "{element} link {j}: {value} vs septic {septic}");
         }
     }
 }
