@@ -20,6 +20,7 @@ pub mod scene;
 pub mod simulate;
 pub mod study;
 pub mod synthesis;
+pub mod thesis_errata;
 pub mod transient;
 
 /// A number as a message shows it: the shortest text that reads back to it (`1e-200`, not

@@ -8,6 +8,12 @@
 //!   marked, and the summary of the errata;
 //! - the two questions of modelling have their own tests: the sign of θ̈[A_D] in K_D (7.25
 //!   vs 7.29) and the node-1 accelerations the FORTRAN passes to FORCE;
+//! - the relations of Chapters IV, VI, VIII and App. E that are not polynomials are
+//!   checked numerically (`audit/relations.rs`), the polynomial identities that are not
+//!   tables exactly (`audit/exact.rs`), and the modelling errata by the derivation and the
+//!   runtime (`audit/modelling.rs`);
+//! - [`coverage_list_is_fresh`] regenerates `tests/thesis/coverage.md`, the status of every
+//!   numbered equation of Chapters IV–VIII and Appendices A–F, and fails on a stale file;
 //! - the last tests check that the audit itself catches what it must.
 //!
 //! The rules of reading and comparing are in `audit/mod.rs`.
@@ -19,6 +25,7 @@ use std::fmt::Write as _;
 
 use audit::formulas::{self, audit_formula, matrices_agree, FORMULAS};
 use audit::{audit_file, audit_with, element, errata, printed_files, render, Erratum, Kind, PrintedFile, Status};
+use audit::{coverage, exact, modelling, relations};
 use ked_codegen::matrix::Matrix;
 use ked_codegen::parse::parse;
 use ked_codegen::poly::{Poly, Var};
@@ -58,6 +65,40 @@ fn every_printed_value_agrees_or_has_an_erratum() {
             }
         }
         failures.extend(audit_with(file, &mine, all).failures);
+    }
+    for sys in relations::SYSTEMS {
+        let mine = relations::errata_of(sys, all);
+        for &k in &mine {
+            claimed[k] += 1;
+        }
+        failures.extend(relations::audit_system(sys, &mine, all).failures);
+    }
+    for c in exact::EXACT_CHECKS {
+        let mine = exact::errata_of(c, all);
+        for &k in &mine {
+            claimed[k] += 1;
+        }
+        failures.extend(exact::audit_check(c, &mine, all));
+    }
+    for c in modelling::MODEL_CHECKS {
+        let mine: Vec<usize> = all
+            .iter()
+            .enumerate()
+            .filter(|(_, e)| e.equation == c.equation && e.entry == c.entry)
+            .map(|(k, _)| k)
+            .collect();
+        for &k in &mine {
+            claimed[k] += 1;
+            if all[k].kind != Kind::Error && c.entry != "rigid part" {
+                failures.push(format!("erratum {} '{}': a modelling erratum is of kind error", c.equation, c.entry));
+            }
+        }
+        if mine.is_empty() {
+            failures.push(format!("modelling check {} '{}' has no erratum", c.equation, c.entry));
+        }
+        if let Err(why) = (c.check)() {
+            failures.push(format!("modelling erratum {} '{}' no longer holds: {why}", c.equation, c.entry));
+        }
     }
     for (k, e) in all.iter().enumerate() {
         match claimed[k] {
@@ -127,6 +168,44 @@ fn printed_beside_derived() {
         writeln!(out, "({}) {} = {}  [lines {}] | {}", f.equation, f.entry, f.printed, f.source_lines, status).unwrap();
     }
     insta::assert_snapshot!("formulas", out);
+    let mut out = String::new();
+    for sys in relations::SYSTEMS {
+        let a = relations::audit_system(sys, &relations::errata_of(sys, all), all);
+        writeln!(out, "{} [lines {}]", sys.name, sys.source_lines).unwrap();
+        for (line, status) in sys.lines.iter().zip(&a.lines) {
+            let status = match status {
+                relations::LineStatus::Agrees => "OK".to_string(),
+                relations::LineStatus::Erratum(k) => format!("ERRATUM({}): {}", all[*k].kind.name(), all[*k].derived),
+            };
+            writeln!(out, "  ({}) {} = {} | {status}", line.equation, line.entry, line.text).unwrap();
+        }
+    }
+    insta::assert_snapshot!("relations", out);
+    let mut out = String::new();
+    for c in exact::EXACT_CHECKS {
+        let status = match exact::errata_of(c, all).first() {
+            None => "OK".to_string(),
+            Some(&k) => format!("ERRATUM({}): {}", all[k].kind.name(), all[k].derived),
+        };
+        writeln!(out, "({}) {} [lines {}]: {} | {status}", c.equation, c.entry, c.source_lines, c.printed).unwrap();
+    }
+    for c in modelling::MODEL_CHECKS {
+        let kinds: Vec<&str> = all
+            .iter()
+            .filter(|e| e.equation == c.equation && e.entry == c.entry)
+            .map(|e| e.kind.name())
+            .collect();
+        writeln!(
+            out,
+            "({}) {} [lines {}]: modelling check | ERRATUM({})",
+            c.equation,
+            c.entry,
+            c.source_lines,
+            kinds.join(", ")
+        )
+        .unwrap();
+    }
+    insta::assert_snapshot!("exact_and_modelling", out);
     insta::assert_snapshot!("errata_summary", summary());
 }
 
@@ -339,4 +418,112 @@ fn products_of_sines_and_cosines_are_compared_modulo_the_pythagorean_identity() 
     assert!(audit::agree(&p, &parse("5*L*m/14").unwrap()));
     assert!(!audit::agree(&p, &parse("5*L*m*c/14").unwrap()));
     assert!(audit::agree(&parse("c^4").unwrap(), &parse("1 - 2*s^2 + s^4").unwrap()));
+}
+
+// ---------------------------------------------------------------------------------------
+// The relations, the coverage list and the reader's table.
+
+#[test]
+fn a_wrong_relation_without_erratum_fails_and_its_erratum_must_explain_it() {
+    // (4.25) K8 as printed: the audit without its erratum fails at (4.28).
+    let sys = &relations::CHAPTER_IV;
+    let all = errata();
+    let mine = relations::errata_of(sys, all);
+    assert!(relations::audit_system(sys, &mine, all).failures.is_empty());
+    let without: Vec<usize> = mine.iter().copied().filter(|&k| all[k].equation != "4.25").collect();
+    let a = relations::audit_system(sys, &without, all);
+    assert!(a.failures.iter().any(|m| m.contains("(4.28)")), "{:?}", a.failures);
+    // An erratum on a line that holds is stale.
+    let mut with_stale = all.to_vec();
+    with_stale.push(fake(
+        "4.23",
+        "K6",
+        "cos(theta1) + K3 - K1 - K2*cos(theta1)",
+        "cos(theta1) + K3 - K1 - K2*cos(theta1) + 0",
+    ));
+    let mut mine_stale = mine.clone();
+    mine_stale.push(with_stale.len() - 1);
+    let a = relations::audit_system(sys, &mine_stale, &with_stale);
+    assert!(a.failures.iter().any(|m| m.contains("describes no disagreement")), "{:?}", a.failures);
+}
+
+#[test]
+fn the_expression_reader_evaluates_what_it_is_given() {
+    let env: BTreeMap<String, f64> = [("x".to_string(), 2.0), ("y".to_string(), 0.5)].into_iter().collect();
+    let close = |t: &str, v: f64| assert!((relations::evaluate(t, &env).unwrap() - v).abs() < 1e-15, "{t}");
+    close("x^2*y - 3/x", 0.5);
+    close("-x^2", -4.0);
+    close("2*atan(y) + sqrt(x)*cos(0)", 2.0 * 0.5f64.atan() + 2.0f64.sqrt());
+    close("(x + y)/(x - y)", 2.5 / 1.5);
+    assert!(relations::evaluate("x + z", &env).is_err());
+    assert!(relations::evaluate("x + (y", &env).is_err());
+}
+
+#[test]
+fn an_exact_check_that_disagrees_without_erratum_fails() {
+    let c = exact::EXACT_CHECKS.iter().find(|c| c.equation == "6.21").unwrap();
+    assert!(exact::audit_check(c, &[], &[]).is_empty());
+    let wrong = exact::ExactCheck {
+        printed: "EA/(2*L)*(q1^2 + 2*q1*q5 + q5^2)",
+        ..*c
+    };
+    assert!(!exact::audit_check(&wrong, &[], &[]).is_empty());
+    let e = [fake(
+        "6.21",
+        "axial strain energy",
+        "EA/(2*L)*(q1^2 + 2*q1*q5 + q5^2)",
+        "EA/(2*L)*(q1^2 - 2*q1*q5 + q5^2)",
+    )];
+    assert!(exact::audit_check(&wrong, &[0], &e).is_empty(), "{:?}", exact::audit_check(&wrong, &[0], &e));
+}
+
+/// `tests/thesis/coverage.md` is what the coverage list and the audit units give; with
+/// `UPDATE_COVERAGE=1` the test writes it instead.
+#[test]
+fn coverage_list_is_fresh() {
+    let (computed, problems) = coverage::compute();
+    assert!(
+        problems.is_empty(),
+        "{} problems with tests/thesis/coverage.toml:\n{}",
+        problems.len(),
+        problems.join("\n")
+    );
+    let text = coverage::render(&computed);
+    let path = audit::thesis_dir().join("coverage.md");
+    if std::env::var_os("UPDATE_COVERAGE").is_some() {
+        std::fs::write(&path, &text).unwrap();
+        return;
+    }
+    let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
+    if on_disk != text {
+        let diff: Vec<String> = on_disk
+            .lines()
+            .zip(text.lines())
+            .enumerate()
+            .filter(|(_, (a, b))| a != b)
+            .take(10)
+            .map(|(i, (a, b))| format!("line {}:\n- {a}\n+ {b}", i + 1))
+            .collect();
+        panic!(
+            "tests/thesis/coverage.md is stale ({} lines on disk, {} generated):\n{}\nupdate it with \
+             UPDATE_COVERAGE=1 cargo test --release -p ked-tests --test thesis_audit coverage_list_is_fresh",
+            on_disk.lines().count(),
+            text.lines().count(),
+            diff.join("\n")
+        );
+    }
+}
+
+/// `ked audit` prints the same errata the audit checks: the runtime embeds the files.
+#[test]
+fn the_binary_s_table_is_the_audited_errata() {
+    let embedded = ked_runtime::thesis_errata::all().unwrap();
+    let mine: Vec<_> = embedded.iter().filter(|(f, _)| *f == "errata.toml").map(|(_, e)| e).collect();
+    assert_eq!(mine.len(), errata().len());
+    for (a, b) in mine.iter().zip(errata()) {
+        assert_eq!((&a.equation, &a.entry, &a.printed, &a.correct), (&b.equation, &b.entry, &b.printed, &b.derived));
+        assert_eq!((a.kind.as_str(), a.consequential), (b.kind.name(), b.consequential));
+    }
+    let md = ked_runtime::thesis_errata::markdown(&embedded);
+    assert!(md.contains("| 6.15 | gravity load on (s) |"), "{md}");
 }

@@ -206,6 +206,18 @@ enum Command {
         #[arg(long, default_value = "")]
         set: String,
     },
+    /// Print the errata of the thesis (every disagreement the audit tests record) as a
+    /// table by chapter: equation, entry, printed, correct, kind, consequential.
+    Audit {
+        #[arg(long, value_enum, default_value = "markdown")]
+        format: AuditFormat,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AuditFormat {
+    Markdown,
+    Json,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -401,6 +413,14 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             threads,
             elements,
         } => study(&scene, &out, quick, repeats, threads, elements),
+        Command::Audit { format } => {
+            let errata = ked_runtime::thesis_errata::all()?;
+            match format {
+                AuditFormat::Markdown => print!("{}", ked_runtime::thesis_errata::markdown(&errata)),
+                AuditFormat::Json => print!("{}", ked_runtime::thesis_errata::json(&errata)),
+            }
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 

@@ -30,6 +30,9 @@ pub struct Formula {
     pub reading: Reading,
     /// The derived object the formula stands for.
     pub object: &'static str,
+    /// The printed formula is the transpose of the object: a coefficient of the row form
+    /// (S)^T X of (7.22), (7.23), (7.27), whose transpose is the coefficient of (S).
+    pub transposed: bool,
 }
 
 /// The printed formulas, transcribed here (OCR dots read as the text prints them).
@@ -41,6 +44,7 @@ pub const FORMULAS: &[Formula] = &[
         printed: "m*M + m*B",
         reading: Reading::Objects,
         object: "M_D",
+        transposed: false,
     },
     Formula {
         equation: "7.25",
@@ -49,6 +53,7 @@ pub const FORMULAS: &[Formula] = &[
         printed: "m*A - m*A_transpose",
         reading: Reading::Objects,
         object: "A_D",
+        transposed: false,
     },
     // The unnumbered line printed right after (7.25).
     Formula {
@@ -58,6 +63,7 @@ pub const FORMULAS: &[Formula] = &[
         printed: "K - thetadot^2*M_D + thetaddot*A_D",
         reading: Reading::Objects,
         object: "K_D",
+        transposed: false,
     },
     Formula {
         equation: "7.26",
@@ -66,6 +72,7 @@ pub const FORMULAS: &[Formula] = &[
         printed: "m*y1dot*thetadot*E - m*x1ddot*E - m*x1dot*thetadot*G - m*y1ddot*G + m*thetadot^2*N - m*thetaddot*L_vec",
         reading: Reading::Objects,
         object: "Q",
+        transposed: false,
     },
     Formula {
         equation: "7.28",
@@ -74,6 +81,7 @@ pub const FORMULAS: &[Formula] = &[
         printed: "-2*thetadot*A_D",
         reading: Reading::Objects,
         object: "gyroscopic",
+        transposed: false,
     },
     Formula {
         equation: "7.29",
@@ -82,6 +90,120 @@ pub const FORMULAS: &[Formula] = &[
         printed: "K - thetadot^2*M_D - thetaddot*A_D",
         reading: Reading::Objects,
         object: "K_D",
+        transposed: false,
+    },
+    // The row form (7.22), (7.23), (7.27): (S'')^T X + (S')^T Y + (S)^T Z = (Q)^T, whose
+    // transposes are the coefficients of (7.28). The printed (S-dot) before [M_D] in (7.23)
+    // and (7.27) and (s-dot) before [M] in (7.21), (7.22) are dots lost in the scan (the
+    // terms come from (7.12), (7.17) in S-double-dot); the audit compares the coefficients.
+    Formula {
+        equation: "7.22",
+        entry: "coefficient of (sddot)^T",
+        source_lines: "1178",
+        printed: "m*M + m*B",
+        reading: Reading::Objects,
+        object: "M_D",
+        transposed: true,
+    },
+    Formula {
+        equation: "7.22",
+        entry: "coefficient of (sdot)^T",
+        source_lines: "1178-1180",
+        printed: "m*thetadot*A - m*thetadot*A_transpose + m*thetadot*A - m*thetadot*A_transpose",
+        reading: Reading::Objects,
+        object: "gyroscopic",
+        transposed: true,
+    },
+    Formula {
+        equation: "7.22",
+        entry: "coefficient of (s)^T",
+        source_lines: "1180-1182",
+        printed: "K - m*thetaddot*A_transpose - m*thetadot^2*M - m*thetadot^2*B + m*thetaddot*A",
+        reading: Reading::Objects,
+        object: "K_D",
+        transposed: true,
+    },
+    Formula {
+        equation: "7.22",
+        entry: "right-hand side",
+        source_lines: "1182-1184",
+        printed: "m*y1dot*thetadot*E - m*x1ddot*E - m*x1dot*thetadot*G - m*y1ddot*G + m*thetadot^2*N - m*thetaddot*L_vec",
+        reading: Reading::Objects,
+        object: "Q",
+        transposed: false,
+    },
+    // (7.21) is (7.22) with every term on one side: its coefficient of (s)^T, negated.
+    Formula {
+        equation: "7.21",
+        entry: "coefficient of (s)^T, negated",
+        source_lines: "1170-1176",
+        printed: "-(m*thetaddot*A_transpose + m*thetadot^2*M + m*thetadot^2*B - m*thetaddot*A - K)",
+        reading: Reading::Objects,
+        object: "K_D",
+        transposed: true,
+    },
+    Formula {
+        equation: "7.21",
+        entry: "coefficient of (sdot)^T, negated",
+        source_lines: "1170-1176",
+        printed: "-(-m*thetadot*A + m*thetadot*A_transpose - m*thetadot*A + m*thetadot*A_transpose)",
+        reading: Reading::Objects,
+        object: "gyroscopic",
+        transposed: true,
+    },
+    Formula {
+        equation: "7.23",
+        entry: "coefficient of (Sddot)^T",
+        source_lines: "1186",
+        printed: "m*M + m*B",
+        reading: Reading::Objects,
+        object: "M_D",
+        transposed: true,
+    },
+    Formula {
+        equation: "7.23",
+        entry: "coefficient of (Sdot)^T",
+        source_lines: "1186",
+        printed: "m*thetadot*A - m*thetadot*A_transpose + m*thetaddot*A - m*thetaddot*A_transpose",
+        reading: Reading::Objects,
+        object: "gyroscopic",
+        transposed: true,
+    },
+    Formula {
+        equation: "7.23",
+        entry: "coefficient of (S)^T",
+        source_lines: "1188",
+        printed: "K - m*thetaddot*A_transpose - m*thetadot^2*M - m*thetadot^2*B + m*thetaddot*A",
+        reading: Reading::Objects,
+        object: "K_D",
+        transposed: true,
+    },
+    Formula {
+        equation: "7.23",
+        entry: "right-hand side",
+        source_lines: "1190-1192",
+        printed: "m*y1dot*thetadot*E - m*x1ddot*E - m*x1dot*thetadot*G - m*y1ddot*G + m*thetadot^2*N - m*thetaddot*L_vec",
+        reading: Reading::Objects,
+        object: "Q",
+        transposed: false,
+    },
+    Formula {
+        equation: "7.27",
+        entry: "coefficient of (Sdot)^T",
+        source_lines: "1204",
+        printed: "2*thetadot*A_D",
+        reading: Reading::Objects,
+        object: "gyroscopic",
+        transposed: true,
+    },
+    Formula {
+        equation: "7.27",
+        entry: "coefficient of (S)^T",
+        source_lines: "1204",
+        printed: "K - thetadot^2*M_D + thetaddot*A_D",
+        reading: Reading::Objects,
+        object: "K_D",
+        transposed: true,
     },
     // FORCE computes (F.8) in the rates of x1dot, y1dot (its S, T); the main program passes
     // CAX = ACX cos θ + ACY sin θ and CAY = −ACX sin θ + ACY cos θ, the acceleration of node 1
@@ -93,6 +215,7 @@ pub const FORMULAS: &[Formula] = &[
         printed: "x1ddot = ax1, y1ddot = ay1",
         reading: Reading::ForceArguments,
         object: "Q_accel_T",
+        transposed: false,
     },
 ];
 
@@ -184,6 +307,7 @@ pub fn audit_formula(f: &'static Formula, mine: &[usize], all: &[Erratum]) -> Fo
     let where_ = format!("{} {}", f.equation, f.entry);
     let printed = evaluate(f.reading, f.printed).unwrap_or_else(|e| panic!("{where_}: {e}"));
     let derived = element().object(f.object).unwrap();
+    let derived = if f.transposed { derived.transpose() } else { derived };
     let agrees = matrices_agree(&printed, &derived);
     if mine.len() > 1 {
         failures.push(format!("{where_}: {} errata, one expected", mine.len()));

@@ -32,7 +32,11 @@
 //! Errata of equations that are not transcribed files (Chapter VII, the FORTRAN call of
 //! FORCE) are checked by [`formulas`].
 
+pub mod coverage;
+pub mod exact;
 pub mod formulas;
+pub mod modelling;
+pub mod relations;
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -329,14 +333,23 @@ fn evaluate(printed: &Printed, cells: &[(usize, usize, String)], constants: &BTr
 /// G:FORCE's call).
 pub fn errata_of(file: &PrintedFile) -> Vec<usize> {
     let p = &file.printed;
-    let of_formula = |e: &Erratum| formulas::FORMULAS.iter().any(|f| f.equation == e.equation && f.entry == e.entry);
     errata()
         .iter()
         .enumerate()
         .filter(|(_, e)| e.equation == p.equation && e.object.as_deref().is_none_or(|o| o == p.object))
-        .filter(|(_, e)| !of_formula(e))
+        .filter(|(_, e)| !of_another_unit(e))
         .map(|(i, _)| i)
         .collect()
+}
+
+/// Whether an erratum names a formula, a relation line, an exact check or a modelling
+/// check rather than a transcribed file.
+pub fn of_another_unit(e: &Erratum) -> bool {
+    let named = |eq: &str, entry: &str| eq == e.equation && entry == e.entry;
+    formulas::FORMULAS.iter().any(|f| named(f.equation, f.entry))
+        || relations::SYSTEMS.iter().any(|s| s.lines.iter().any(|l| named(l.equation, l.entry)))
+        || exact::EXACT_CHECKS.iter().any(|c| named(c.equation, c.entry))
+        || modelling::MODEL_CHECKS.iter().any(|c| named(c.equation, c.entry))
 }
 
 pub fn audit_file(file: &PrintedFile) -> FileAudit {

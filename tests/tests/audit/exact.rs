@@ -1,0 +1,650 @@
+//! Printed relations of Chapters V, VI and VIII and Appendix E that are exact polynomial
+//! identities in the element's symbols but not tables: the basis rows (x)ᵀ of (5.3), (5.5)
+//! with [C]⁻¹ giving the shape functions (5.19, 5.20), the axial displacement and energy
+//! (6.19–6.21), the bending energy in the coefficients D_j (6.29), the potential energy in
+//! [K₁], [K₂], [K] (6.31–6.33), the kinetic energy (6.13) against the integral of its
+//! integrand (6.12), and the orthogonality of [T] that (8.5) and (E.7)–(E.9) use.
+//!
+//! Each printed text is parsed with the element's symbols (`q1`…`q8`, `q1dot`…, `x`, `L`,
+//! `m`, `EA`, `EI`, `x1dot`, `y1dot`, `thetadot`, `c`, `s`) and the names each check
+//! lists (products of the derived vectors and matrices with (s) and (ṡ)), and compared
+//! exactly with the same quantity computed from the derived shape functions by exact
+//! integration. A disagreement needs an erratum naming the check's `equation` and `entry`,
+//! whose `printed` is the transcribed text and whose `derived` holds.
+
+use ked_codegen::matrix::Matrix;
+use ked_codegen::parse::{parse, parse_with};
+use ked_codegen::poly::{Poly, Var};
+
+use super::{agree, element};
+
+pub struct ExactCheck {
+    pub equation: &'static str,
+    pub entry: &'static str,
+    pub source_lines: &'static str,
+    pub printed: &'static str,
+    /// Printed − derived, zero when the relation holds (modulo c² + s² = 1).
+    pub residual: fn(&str) -> Result<Poly, String>,
+}
+
+fn q(i: usize) -> Poly {
+    Poly::var(Var::Q(i as u16))
+}
+
+fn s_vec() -> Matrix {
+    Matrix::column((0..8).map(q).collect())
+}
+
+fn sd_vec() -> Matrix {
+    Matrix::column((0..8).map(|i| Poly::var(Var::QDot(i as u16))).collect())
+}
+
+fn obj(key: &str) -> Matrix {
+    element().object(key).unwrap_or_else(|| panic!("no derived object {key}"))
+}
+
+/// aᵀ X b for column vectors a, b.
+fn form(a: &Matrix, x: &Matrix, b: &Matrix) -> Poly {
+    a.transpose().mul(x).mul(b).get(0, 0).clone()
+}
+
+fn dot(a: &[Poly], b: &Matrix) -> Poly {
+    a.iter().enumerate().fold(Poly::zero(), |acc, (i, p)| acc.add(&p.mul(b.get(i, 0))))
+}
+
+fn dx(p: &Poly) -> Poly {
+    p.diff(Var::X)
+}
+
+fn integral(p: &Poly) -> Poly {
+    p.integrate(Var::X, Var::L)
+}
+
+fn u_of(v: &Matrix) -> Poly {
+    dot(&element().shape.n_u, v)
+}
+
+fn w_of(v: &Matrix) -> Poly {
+    dot(&element().shape.n_w, v)
+}
+
+fn read(text: &str, names: &[(&str, Poly)]) -> Result<Poly, String> {
+    parse_with(text, &|n| {
+        names
+            .iter()
+            .find(|(k, _)| *k == n)
+            .map(|(_, p)| p.clone())
+            .or_else(|| Var::from_name(n).map(Poly::var))
+    })
+    .map_err(|e| format!("'{text}': {e}"))
+}
+
+/// A printed basis row (x)ᵀ times [C]⁻¹ against the derived shape-function vector.
+fn basis_times_c_inv(text: &str, derived: &[Poly]) -> Result<Poly, String> {
+    let row: Vec<Poly> = text
+        .split(',')
+        .map(|t| parse(t.trim()).map_err(|e| format!("'{t}': {e}")))
+        .collect::<Result<_, _>>()?;
+    if row.len() != 8 {
+        return Err(format!("{} entries, want 8", row.len()));
+    }
+    let n = Matrix::row(row).mul(&obj("C_inv"));
+    // One residual that is zero iff every entry agrees: Σ qᵢ (printed − derived)ᵢ.
+    Ok((0..8).fold(Poly::zero(), |acc, i| acc.add(&q(i).mul(&n.get(0, i).sub(&derived[i])))))
+}
+
+fn kinetic_names() -> Vec<(&'static str, Poly)> {
+    let (s, sd) = (s_vec(), sd_vec());
+    let v = |k: &str| obj(k);
+    vec![
+        ("Et_Sd", v("E").transpose().mul(&sd).get(0, 0).clone()),
+        ("Et_S", v("E").transpose().mul(&s).get(0, 0).clone()),
+        ("Gt_S", v("G").transpose().mul(&s).get(0, 0).clone()),
+        ("Gt_Sd", v("G").transpose().mul(&sd).get(0, 0).clone()),
+        ("Nt_S", v("N").transpose().mul(&s).get(0, 0).clone()),
+        ("Lt_Sd", v("L").transpose().mul(&sd).get(0, 0).clone()),
+        ("Sd_B_Sd", form(&sd, &v("B"), &sd)),
+        ("Sd_A_S", form(&sd, &v("A"), &s)),
+        ("S_M_S", form(&s, &v("M"), &s)),
+        ("S_B_S", form(&s, &v("B"), &s)),
+        ("S_A_Sd", form(&s, &v("A"), &sd)),
+        ("Sd_M_Sd", form(&sd, &v("M"), &sd)),
+    ]
+}
+
+/// m/2 ∫₀ᴸ of the (6.12) integrand, with u, w, u̇, ẇ from the derived shape functions.
+fn kinetic_energy_integral() -> Poly {
+    let (s, sd) = (s_vec(), sd_vec());
+    let names = [("u", u_of(&s)), ("w", w_of(&s)), ("udot", u_of(&sd)), ("wdot", w_of(&sd))];
+    let integrand = read("(x1dot + udot - thetadot*w)^2 + (y1dot + x*thetadot + thetadot*u + wdot)^2", &names).unwrap();
+    integral(&integrand).mul(&parse("m/2").unwrap())
+}
+
+fn strain_energy() -> (Poly, Poly) {
+    let s = s_vec();
+    let axial = integral(&dx(&u_of(&s)).pow(2)).mul(&parse("EA/2").unwrap());
+    let bending = integral(&dx(&dx(&w_of(&s))).pow(2)).mul(&parse("EI/2").unwrap());
+    (axial, bending)
+}
+
+/// u, w, u̇, ẇ of the derived shape functions, for printed integrands.
+fn field_names() -> Vec<(&'static str, Poly)> {
+    let (s, sd) = (s_vec(), sd_vec());
+    vec![("u", u_of(&s)), ("w", w_of(&s)), ("udot", u_of(&sd)), ("wdot", w_of(&sd))]
+}
+
+/// `INTEGRAND = FORM`: ∫₀ᴸ of the printed integrand (in u, w, u̇, ẇ, x and the element's
+/// symbols) minus the printed form (in the named products of (6.13), which (B.1)–(B.7)
+/// define as these integrals).
+fn integral_identity(text: &str) -> Result<Poly, String> {
+    let (lhs, rhs) = text.split_once(" = ").ok_or("want 'INTEGRAND = FORM'")?;
+    Ok(integral(&read(lhs, &field_names())?).sub(&read(rhs, &kinetic_names())?))
+}
+
+/// `LEFT = RIGHT`: a printed polynomial identity in u, w, u̇, ẇ (A.1–A.3).
+fn identity(text: &str) -> Result<Poly, String> {
+    let (lhs, rhs) = text.split_once(" = ").ok_or("want 'LEFT = RIGHT'")?;
+    Ok(read(lhs, &field_names())?.sub(&read(rhs, &field_names())?))
+}
+
+/// w'' = Σ a_j x^j of (D.4): the printed a_j (D.5–D.8) against the coefficients of the
+/// derived w''.
+fn curvature_coefficient(j: u32, text: &str) -> Result<Poly, String> {
+    let wxx = dx(&dx(&w_of(&s_vec())));
+    Ok(read(text, &[])?.sub(&wxx.coeff(Var::X, j as i32)))
+}
+
+/// The derived coefficients a_j of w'' as names a0…a3.
+fn a_names() -> Vec<(&'static str, Poly)> {
+    let wxx = dx(&dx(&w_of(&s_vec())));
+    ["a0", "a1", "a2", "a3"]
+        .into_iter()
+        .enumerate()
+        .map(|(j, n)| (n, wxx.coeff(Var::X, j as i32)))
+        .collect()
+}
+
+/// (D.9)–(D.15): D_j printed in the a's against the derived D_j.
+fn d_in_a(j: usize, text: &str) -> Result<Poly, String> {
+    Ok(read(text, &a_names())?.sub(obj("D_coeffs").get(j, 0)))
+}
+
+/// A printed 4 × 4 [t] (rows separated by `;`, entries by `,`): block-diagonal in [T].
+fn rotation_blocks(text: &str) -> Result<Poly, String> {
+    let rows: Vec<Vec<Poly>> = text
+        .split(';')
+        .map(|r| r.split(',').map(|c| parse(c.trim()).map_err(|e| format!("'{c}': {e}"))).collect())
+        .collect::<Result<_, _>>()?;
+    let t = obj("T");
+    let n = t.rows() / 2;
+    if rows.len() != n || rows.iter().any(|r| r.len() != n) {
+        return Err(format!("want {n} x {n}"));
+    }
+    let mut sum = Poly::zero();
+    for i in 0..t.rows() {
+        for j in 0..t.cols() {
+            let printed = if i / n == j / n { rows[i % n][j % n].clone() } else { Poly::zero() };
+            sum = sum.add(&super::trig_reduce(&printed.sub(t.get(i, j))).pow(2));
+        }
+    }
+    Ok(sum)
+}
+
+pub const EXACT_CHECKS: &[ExactCheck] = &[
+    ExactCheck {
+        equation: "5.19",
+        entry: "w(x) = (x)^T [C]^-1 (s), (x)^T of (5.3)",
+        source_lines: "812, 848",
+        printed: "0, 1, x, x^2, 0, x^3, x^4, x^5",
+        residual: |t| basis_times_c_inv(t, &element().shape.n_w),
+    },
+    ExactCheck {
+        equation: "5.20",
+        entry: "u(x) = (x)^T [C]^-1 (s), (x)^T of (5.5)",
+        source_lines: "822, 850",
+        printed: "1, 0, 0, 0, x, 0, 0, 0",
+        residual: |t| basis_times_c_inv(t, &element().shape.n_u),
+    },
+    ExactCheck {
+        equation: "6.19",
+        entry: "u(x,t)",
+        source_lines: "958",
+        printed: "(1 - x/L)*q1 + x*q5/L",
+        residual: |t| Ok(read(t, &[])?.sub(&u_of(&s_vec()))),
+    },
+    ExactCheck {
+        equation: "6.20",
+        entry: "integrand",
+        source_lines: "964",
+        printed: "(-q1/L + q5/L)^2",
+        residual: |t| Ok(read(t, &[])?.sub(&dx(&u_of(&s_vec())).pow(2))),
+    },
+    ExactCheck {
+        equation: "6.21",
+        entry: "axial strain energy",
+        source_lines: "968",
+        printed: "EA/(2*L)*(q1^2 - 2*q1*q5 + q5^2)",
+        residual: |t| Ok(read(t, &[])?.sub(&strain_energy().0)),
+    },
+    ExactCheck {
+        equation: "6.29",
+        entry: "bending strain energy",
+        source_lines: "984",
+        printed: "EI/2*(D0*L + D1*L^2/2 + D2*L^3/3 + D3*L^4/4 + D4*L^5/5 + D5*L^6/6 + D6*L^7/7)",
+        residual: |t| {
+            let d = obj("D_coeffs");
+            let names: Vec<(String, Poly)> = (0..d.rows()).map(|j| (format!("D{j}"), d.get(j, 0).clone())).collect();
+            let names: Vec<(&str, Poly)> = names.iter().map(|(k, p)| (k.as_str(), p.clone())).collect();
+            // The D_j are the coefficients of (w'')² in x (App. D): check that first.
+            let w2 = (0..d.rows()).fold(Poly::zero(), |acc, j| acc.add(&d.get(j, 0).mul(&Poly::var(Var::X).pow(j as u32))));
+            let w2_derived = dx(&dx(&w_of(&s_vec()))).pow(2);
+            if !agree(&w2, &w2_derived) {
+                return Err("the derived D_j are not the coefficients of (w'')^2".into());
+            }
+            Ok(read(t, &names)?.sub(&strain_energy().1))
+        },
+    },
+    ExactCheck {
+        equation: "6.31",
+        entry: "elastic potential",
+        source_lines: "994",
+        printed: "1/2*S_K1_S + 1/2*S_K2_S",
+        residual: |t| {
+            let s = s_vec();
+            let names = [("S_K1_S", form(&s, &obj("K1"), &s)), ("S_K2_S", form(&s, &obj("K2"), &s))];
+            let (a, b) = strain_energy();
+            Ok(read(t, &names)?.sub(&a).sub(&b))
+        },
+    },
+    ExactCheck {
+        equation: "6.32",
+        entry: "elastic potential",
+        source_lines: "998",
+        printed: "1/2*S_K_S",
+        residual: |t| {
+            let s = s_vec();
+            let (a, b) = strain_energy();
+            Ok(read(t, &[("S_K_S", form(&s, &obj("K"), &s))])?.sub(&a).sub(&b))
+        },
+    },
+    ExactCheck {
+        equation: "6.33",
+        entry: "[K]/2",
+        source_lines: "1001",
+        printed: "1/2*S_K1_S + 1/2*S_K2_S - 1/2*S_K_S",
+        residual: |t| {
+            let s = s_vec();
+            let names = [
+                ("S_K1_S", form(&s, &obj("K1"), &s)),
+                ("S_K2_S", form(&s, &obj("K2"), &s)),
+                ("S_K_S", form(&s, &obj("K"), &s)),
+            ];
+            read(t, &names)
+        },
+    },
+    ExactCheck {
+        equation: "6.13",
+        entry: "kinetic energy",
+        source_lines: "934-940",
+        printed: "m/2*(L*x1dot^2 + L*y1dot^2 + L^2*y1dot*thetadot + L^3*thetadot^2/3 + 2*x1dot*Et_Sd + Sd_B_Sd - 2*thetadot*Sd_A_S \
+                  - 2*x1dot*thetadot*Gt_S + thetadot^2*S_M_S + 2*y1dot*thetadot*Et_S + 2*y1dot*Gt_Sd + 2*thetadot^2*Nt_S \
+                  + 2*thetadot*Lt_Sd + thetadot^2*S_B_S + 2*thetadot*S_A_Sd + Sd_M_Sd)",
+        residual: |t| Ok(read(t, &kinetic_names())?.sub(&kinetic_energy_integral())),
+    },
+    ExactCheck {
+        equation: "7.7",
+        entry: "kinetic part of LF",
+        source_lines: "1043-1052",
+        printed: "1/2*m*(L*x1dot^2 + L*y1dot^2 + L^2*y1dot*thetadot + L^3*thetadot^2/3 + 2*x1dot*Et_Sd + Sd_B_Sd - 2*thetadot*Sd_A_S \
+                  - 2*x1dot*thetadot*Gt_S + thetadot^2*S_M_S + 2*y1dot*thetadot*Et_S + 2*y1dot*Gt_Sd + 2*thetadot^2*Nt_S \
+                  + 2*thetadot*Lt_Sd + thetadot^2*S_B_S + 2*thetadot*S_A_Sd + Sd_M_Sd)",
+        residual: |t| Ok(read(t, &kinetic_names())?.sub(&kinetic_energy_integral())),
+    },
+    ExactCheck {
+        equation: "7.7",
+        entry: "elastic part of LF",
+        source_lines: "1052",
+        printed: "-1/2*S_K_S",
+        residual: |t| {
+            let s = s_vec();
+            let (a, b) = strain_energy();
+            Ok(read(t, &[("S_K_S", form(&s, &obj("K"), &s))])?.add(&a).add(&b))
+        },
+    },
+    ExactCheck {
+        equation: "A.1",
+        entry: "square of the axial velocity",
+        source_lines: "1881-1886",
+        printed: "((x1dot + udot) - w*thetadot)^2 = x1dot^2 + 2*x1dot*udot + udot^2 - 2*w*thetadot*x1dot - 2*thetadot*udot*w + w^2*thetadot^2",
+        residual: identity,
+    },
+    ExactCheck {
+        equation: "A.2",
+        entry: "square of the transverse velocity",
+        source_lines: "1888-1895",
+        printed: "((y1dot + x*thetadot) + (u*thetadot + wdot))^2 = y1dot^2 + 2*y1dot*x*thetadot + x^2*thetadot^2 + 2*y1dot*wdot + 2*y1dot*u*thetadot + 2*x*u*thetadot^2 + 2*x*thetadot*wdot + u^2*thetadot^2 + 2*u*thetadot*wdot + wdot^2",
+        residual: identity,
+    },
+    ExactCheck {
+        equation: "A.2",
+        entry: "first line",
+        source_lines: "1888-1889",
+        printed: "(y1dot + x*thetadot)^2 + 2*(y1dot + x*thetadot)*(u*thetadot + wdot) + w + (u*thetadot + wdot)^2 = ((y1dot + x*thetadot) + (u*thetadot + wdot))^2",
+        residual: identity,
+    },
+    ExactCheck {
+        equation: "A.3",
+        entry: "integrand of T",
+        source_lines: "1897-1903",
+        printed: "x1dot^2 + y1dot^2 + 2*y1dot*x*thetadot + x^2*thetadot^2 + 2*x1dot*udot + udot^2 - 2*thetadot*udot*w - 2*w*thetadot*x1dot + w^2*thetadot^2 + 2*y1dot*u*thetadot + 2*y1dot*wdot + 2*x*u*thetadot^2 + 2*x*thetadot*wdot + u^2*thetadot^2 + 2*u*thetadot*wdot + wdot^2 = (x1dot + udot - thetadot*w)^2 + (y1dot + x*thetadot + thetadot*u + wdot)^2",
+        residual: identity,
+    },
+    ExactCheck {
+        equation: "A.4",
+        entry: "integral",
+        source_lines: "1906",
+        printed: "x1dot^2 = L*x1dot^2",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.5",
+        entry: "integral",
+        source_lines: "1907",
+        printed: "y1dot^2 = L*y1dot^2",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.6",
+        entry: "integral",
+        source_lines: "1908",
+        printed: "2*y1dot*thetadot*x = L^2*y1dot*thetadot",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.7",
+        entry: "integral",
+        source_lines: "1909",
+        printed: "thetadot^2*x^2 = L^3*thetadot^2/3",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.8",
+        entry: "integral",
+        source_lines: "1910",
+        printed: "2*x1dot*u = 2*x1dot*Et_Sd",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.9",
+        entry: "integral",
+        source_lines: "1911",
+        printed: "udot^2 = Sd_B_Sd",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.10",
+        entry: "integral",
+        source_lines: "1912",
+        printed: "2*thetadot*udot*w = 2*thetadot*Sd_A_S",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.11",
+        entry: "integral",
+        source_lines: "1913",
+        printed: "2*x1dot*thetadot*w = 2*x1dot*thetadot*Gt_S",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.12",
+        entry: "integral",
+        source_lines: "1914",
+        printed: "thetadot^2*w^2 = thetadot^2*S_M_S",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.13",
+        entry: "integral",
+        source_lines: "1915",
+        printed: "2*y1dot*thetadot*u = 2*y1dot*thetadot*Et_S",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.14",
+        entry: "integral",
+        source_lines: "1916",
+        printed: "2*y1dot*wdot = 2*y1dot*Gt_Sd",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.15",
+        entry: "integral",
+        source_lines: "1917",
+        printed: "2*thetadot^2*x*u = 2*thetadot^2*Nt_S",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.16",
+        entry: "integral",
+        source_lines: "1918",
+        printed: "2*thetadot*x*wdot = 2*thetadot*Lt_Sd",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.17",
+        entry: "integral",
+        source_lines: "1919",
+        printed: "thetadot^2*u^2 = thetadot^2*S_B_S",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.18",
+        entry: "integral",
+        source_lines: "1920-1921",
+        printed: "2*thetadot*u*wdot = 2*thetadot*S_A_Sd",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "A.19",
+        entry: "integral",
+        source_lines: "1922",
+        printed: "wdot^2 = Sd_M_Sd",
+        residual: integral_identity,
+    },
+    ExactCheck {
+        equation: "B.18a",
+        entry: "integrand of (N)",
+        source_lines: "2190",
+        printed: "x - x^2/L = Nt_S1",
+        residual: |t| { let (lhs, _) = t.split_once(" = ").ok_or("want 'A = B'")?; Ok(integral(&read(lhs, &[])?).sub(obj("N").get(0, 0))) },
+    },
+    ExactCheck {
+        equation: "B.18a",
+        entry: "integrand of (N), entry 5",
+        source_lines: "2190",
+        printed: "x^2/L = Nt_S5",
+        residual: |t| { let (lhs, _) = t.split_once(" = ").ok_or("want 'A = B'")?; Ok(integral(&read(lhs, &[])?).sub(obj("N").get(4, 0))) },
+    },
+    ExactCheck {
+        equation: "D.4",
+        entry: "w'' ordered in x",
+        source_lines: "2333-2338",
+        printed: "q4 + (-60*q2/L^3 - 36*q3/L^2 - 9*q4/L + 60*q6/L^3 - 24*q7/L^2 + 3*q8/L)*x + (180*q2/L^4 + 96*q3/L^3 + 18*q4/L^2 - 180*q6/L^4 + 84*q7/L^3 - 12*q8/L^2)*x^2 + (-120*q2/L^5 - 60*q3/L^4 - 10*q4/L^3 + 120*q6/L^5 - 60*q7/L^4 + 10*q8/L^3)*x^3",
+        residual: |t| Ok(read(t, &[])?.sub(&dx(&dx(&w_of(&s_vec()))))),
+    },
+    ExactCheck {
+        equation: "D.5",
+        entry: "a0",
+        source_lines: "2341",
+        printed: "q4",
+        residual: |t| curvature_coefficient(0, t),
+    },
+    ExactCheck {
+        equation: "D.6",
+        entry: "a1",
+        source_lines: "2343",
+        printed: "-60*q2/L^3 - 36*q3/L^2 - 9*q4/L + 60*q6/L^3 - 24*q7/L^2 + 3*q8/L",
+        residual: |t| curvature_coefficient(1, t),
+    },
+    ExactCheck {
+        equation: "D.7",
+        entry: "a2",
+        source_lines: "2345",
+        printed: "180*q2/L^4 + 96*q3/L^3 + 18*q4/L^2 - 180*q6/L^4 + 84*q7/L^3 - 12*q8/L^2",
+        residual: |t| curvature_coefficient(2, t),
+    },
+    ExactCheck {
+        equation: "D.8",
+        entry: "a3",
+        source_lines: "2347",
+        printed: "-120*q2/L^5 - 60*q3/L^4 - 10*q4/L^3 + 120*q6/L^5 - 60*q7/L^4 + 10*q8/L^3",
+        residual: |t| curvature_coefficient(3, t),
+    },
+    ExactCheck {
+        equation: "D.9",
+        entry: "D0",
+        source_lines: "2351",
+        printed: "a0^2",
+        residual: |t| d_in_a(0, t),
+    },
+    ExactCheck {
+        equation: "D.10",
+        entry: "D1",
+        source_lines: "2353",
+        printed: "2*a0*a1",
+        residual: |t| d_in_a(1, t),
+    },
+    ExactCheck {
+        equation: "D.11",
+        entry: "D2",
+        source_lines: "2355",
+        printed: "2*a0*a2 + a1^2",
+        residual: |t| d_in_a(2, t),
+    },
+    ExactCheck {
+        equation: "D.12",
+        entry: "D3",
+        source_lines: "2357",
+        printed: "2*a0*a3 + 2*a1*a2",
+        residual: |t| d_in_a(3, t),
+    },
+    ExactCheck {
+        equation: "D.13",
+        entry: "D4",
+        source_lines: "2359",
+        printed: "2*a1*a3 + a2^2",
+        residual: |t| d_in_a(4, t),
+    },
+    ExactCheck {
+        equation: "D.14",
+        entry: "D5",
+        source_lines: "2361",
+        printed: "2*a2*a3",
+        residual: |t| d_in_a(5, t),
+    },
+    ExactCheck {
+        equation: "D.15",
+        entry: "D6",
+        source_lines: "2363",
+        printed: "a3^2",
+        residual: |t| d_in_a(6, t),
+    },
+    ExactCheck {
+        equation: "D.24",
+        entry: "(w'')^2 = D(x)",
+        source_lines: "2397-2401",
+        printed: "D0 + D1*x + D2*x^2 + D3*x^3 + D4*x^4 + D5*x^5 + D6*x^6",
+        residual: |t| { let d = obj("D_coeffs"); let names: Vec<(String, Poly)> = (0..d.rows()).map(|j| (format!("D{j}"), d.get(j, 0).clone())).collect(); let names: Vec<(&str, Poly)> = names.iter().map(|(k, p)| (k.as_str(), p.clone())).collect(); Ok(read(t, &names)?.sub(&dx(&dx(&w_of(&s_vec()))).pow(2))) },
+    },
+    ExactCheck {
+        equation: "D.27",
+        entry: "bending strain energy",
+        source_lines: "2407",
+        printed: "EI/2*(D0*L + D1*L^2/2 + D2*L^3/3 + D3*L^4/4 + D4*L^5/5 + D5*L^6/6 + D6*L^7/7)",
+        residual: |t| { let d = obj("D_coeffs"); let names: Vec<(String, Poly)> = (0..d.rows()).map(|j| (format!("D{j}"), d.get(j, 0).clone())).collect(); let names: Vec<(&str, Poly)> = names.iter().map(|(k, p)| (k.as_str(), p.clone())).collect(); Ok(read(t, &names)?.sub(&strain_energy().1)) },
+    },
+    ExactCheck {
+        equation: "E.1",
+        entry: "[t]",
+        source_lines: "2433",
+        printed: "c, -s, 0, 0; s, c, 0, 0; 0, 0, 1, 0; 0, 0, 0, 1",
+        residual: rotation_blocks,
+    },
+    ExactCheck {
+        equation: "E.6",
+        entry: "[T] = diag([t], [t]) with [t] of (E.3)",
+        source_lines: "2437-2451",
+        printed: "c, -s, 0, 0; s, c, 0, 0; 0, 0, 1, 0; 0, 0, 0, 1",
+        residual: rotation_blocks,
+    },
+    ExactCheck {
+        equation: "E.9",
+        entry: "(s) = [T]^T (S) inverts (S) = [T](s) (E.7): [T][T]^T = I",
+        source_lines: "2464-2468",
+        printed: "T_TT - I",
+        residual: |_| {
+            let t = obj("T");
+            let p = t.mul(&t.transpose()).sub(&Matrix::identity(t.rows()));
+            // Σ of the squares of the entries (each reduced): zero iff every entry is.
+            Ok(p.entries().iter().fold(Poly::zero(), |acc, e| acc.add(&super::trig_reduce(e).pow(2))))
+        },
+    },
+];
+
+/// The errata (indices into `all`) that name an exact check.
+pub fn errata_of(c: &ExactCheck, all: &[super::Erratum]) -> Vec<usize> {
+    all.iter()
+        .enumerate()
+        .filter(|(_, e)| e.equation == c.equation && e.entry == c.entry)
+        .map(|(k, _)| k)
+        .collect()
+}
+
+/// The audit of one exact check against its errata: with none, the printed text must hold;
+/// with one, its `printed` must be the transcribed text, which must not hold, and its
+/// `derived` must hold.
+pub fn audit_check(c: &ExactCheck, mine: &[usize], all: &[super::Erratum]) -> Vec<String> {
+    let holds = |text: &str| match (c.residual)(text) {
+        Ok(r) if agree(&r, &Poly::zero()) => Ok(true),
+        Ok(_) => Ok(false),
+        Err(e) => Err(format!("({}) {}: '{text}': {e}", c.equation, c.entry)),
+    };
+    let mut failures = Vec::new();
+    match mine {
+        [] => match holds(c.printed) {
+            Ok(true) => {}
+            Ok(false) => failures.push(format!(
+                "({}) {}: printed '{}' disagrees with the derivation and no erratum: residual {}",
+                c.equation,
+                c.entry,
+                c.printed,
+                (c.residual)(c.printed).map(|r| r.to_string()).unwrap_or_default()
+            )),
+            Err(e) => failures.push(e),
+        },
+        [k] => {
+            let e = &all[*k];
+            if e.printed.split_whitespace().collect::<String>() != c.printed.split_whitespace().collect::<String>() {
+                failures.push(format!(
+                    "({}) {}: the erratum's printed '{}' is not the transcribed '{}'",
+                    c.equation, c.entry, e.printed, c.printed
+                ));
+            }
+            match holds(c.printed) {
+                Ok(true) => failures.push(format!("({}) {}: the erratum describes no disagreement", c.equation, c.entry)),
+                Ok(false) => {}
+                Err(e) => failures.push(e),
+            }
+            match holds(&e.derived) {
+                Ok(true) => {}
+                Ok(false) => failures.push(format!(
+                    "({}) {}: the erratum's derived '{}' does not hold either",
+                    c.equation, c.entry, e.derived
+                )),
+                Err(e) => failures.push(e),
+            }
+        }
+        _ => failures.push(format!("({}) {}: {} errata, one expected", c.equation, c.entry, mine.len())),
+    }
+    failures
+}
