@@ -99,7 +99,7 @@ pub const FORMULAS: &[Formula] = &[
     Formula {
         equation: "7.22",
         entry: "coefficient of (sddot)^T",
-        source_lines: "1178",
+        source_lines: "1174-1180",
         printed: "m*M + m*B",
         reading: Reading::Objects,
         object: "M_D",
@@ -108,7 +108,7 @@ pub const FORMULAS: &[Formula] = &[
     Formula {
         equation: "7.22",
         entry: "coefficient of (sdot)^T",
-        source_lines: "1178-1180",
+        source_lines: "1174-1180",
         printed: "m*thetadot*A - m*thetadot*A_transpose + m*thetadot*A - m*thetadot*A_transpose",
         reading: Reading::Objects,
         object: "gyroscopic",
@@ -117,7 +117,7 @@ pub const FORMULAS: &[Formula] = &[
     Formula {
         equation: "7.22",
         entry: "coefficient of (s)^T",
-        source_lines: "1180-1182",
+        source_lines: "1174-1180",
         printed: "K - m*thetaddot*A_transpose - m*thetadot^2*M - m*thetadot^2*B + m*thetaddot*A",
         reading: Reading::Objects,
         object: "K_D",
@@ -126,7 +126,7 @@ pub const FORMULAS: &[Formula] = &[
     Formula {
         equation: "7.22",
         entry: "right-hand side",
-        source_lines: "1182-1184",
+        source_lines: "1178-1180",
         printed: "m*y1dot*thetadot*E - m*x1ddot*E - m*x1dot*thetadot*G - m*y1ddot*G + m*thetadot^2*N - m*thetaddot*L_vec",
         reading: Reading::Objects,
         object: "Q",
@@ -136,7 +136,7 @@ pub const FORMULAS: &[Formula] = &[
     Formula {
         equation: "7.21",
         entry: "coefficient of (s)^T, negated",
-        source_lines: "1170-1176",
+        source_lines: "1165-1171",
         printed: "-(m*thetaddot*A_transpose + m*thetadot^2*M + m*thetadot^2*B - m*thetaddot*A - K)",
         reading: Reading::Objects,
         object: "K_D",
@@ -145,7 +145,7 @@ pub const FORMULAS: &[Formula] = &[
     Formula {
         equation: "7.21",
         entry: "coefficient of (sdot)^T, negated",
-        source_lines: "1170-1176",
+        source_lines: "1165-1171",
         printed: "-(-m*thetadot*A + m*thetadot*A_transpose - m*thetadot*A + m*thetadot*A_transpose)",
         reading: Reading::Objects,
         object: "gyroscopic",
@@ -154,7 +154,7 @@ pub const FORMULAS: &[Formula] = &[
     Formula {
         equation: "7.23",
         entry: "coefficient of (Sddot)^T",
-        source_lines: "1186",
+        source_lines: "1182-1184",
         printed: "m*M + m*B",
         reading: Reading::Objects,
         object: "M_D",
@@ -163,7 +163,7 @@ pub const FORMULAS: &[Formula] = &[
     Formula {
         equation: "7.23",
         entry: "coefficient of (Sdot)^T",
-        source_lines: "1186",
+        source_lines: "1182-1184",
         printed: "m*thetadot*A - m*thetadot*A_transpose + m*thetaddot*A - m*thetaddot*A_transpose",
         reading: Reading::Objects,
         object: "gyroscopic",
@@ -172,7 +172,7 @@ pub const FORMULAS: &[Formula] = &[
     Formula {
         equation: "7.23",
         entry: "coefficient of (S)^T",
-        source_lines: "1188",
+        source_lines: "1184-1185",
         printed: "K - m*thetaddot*A_transpose - m*thetadot^2*M - m*thetadot^2*B + m*thetaddot*A",
         reading: Reading::Objects,
         object: "K_D",
@@ -181,7 +181,7 @@ pub const FORMULAS: &[Formula] = &[
     Formula {
         equation: "7.23",
         entry: "right-hand side",
-        source_lines: "1190-1192",
+        source_lines: "1185-1187",
         printed: "m*y1dot*thetadot*E - m*x1ddot*E - m*x1dot*thetadot*G - m*y1ddot*G + m*thetadot^2*N - m*thetaddot*L_vec",
         reading: Reading::Objects,
         object: "Q",
@@ -190,7 +190,7 @@ pub const FORMULAS: &[Formula] = &[
     Formula {
         equation: "7.27",
         entry: "coefficient of (Sdot)^T",
-        source_lines: "1204",
+        source_lines: "1205",
         printed: "2*thetadot*A_D",
         reading: Reading::Objects,
         object: "gyroscopic",
@@ -199,7 +199,7 @@ pub const FORMULAS: &[Formula] = &[
     Formula {
         equation: "7.27",
         entry: "coefficient of (S)^T",
-        source_lines: "1204",
+        source_lines: "1205",
         printed: "K - thetadot^2*M_D + thetaddot*A_D",
         reading: Reading::Objects,
         object: "K_D",

@@ -179,31 +179,31 @@ pub const MODEL_CHECKS: &[ModelCheck] = &[
     ModelCheck {
         equation: "6.15",
         entry: "gravity load on (s)",
-        source_lines: "948",
+        source_lines: "931",
         check: gravity_load,
     },
     ModelCheck {
         equation: "6.15",
         entry: "rigid part",
-        source_lines: "948",
+        source_lines: "931",
         check: gravity_rigid_part,
     },
     ModelCheck {
         equation: "E.12",
         entry: "frame-rate terms",
-        source_lines: "2466-2485",
+        source_lines: "2464-2492",
         check: frame_rate_terms,
     },
     ModelCheck {
         equation: "8.4",
         entry: "(B), free drive",
-        source_lines: "1256-1258",
+        source_lines: "1259-1261",
         check: free_drive,
     },
     ModelCheck {
         equation: "E.43",
         entry: "vertical crank",
-        source_lines: "2589-2593",
+        source_lines: "2593",
         check: vertical_crank,
     },
 ];

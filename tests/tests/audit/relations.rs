@@ -437,7 +437,7 @@ fn fourbar_samples() -> Vec<BTreeMap<String, f64>> {
 
 pub const CHAPTER_IV: System = System {
     name: "Chapter IV kinematics",
-    source_lines: "712-780",
+    source_lines: "668-754",
     lines: &[
         def("4.18", "K1", "K1", "d/a"),
         def("4.19", "K2", "K2", "d/c"),
@@ -544,7 +544,7 @@ fn rigid_body_samples() -> Vec<BTreeMap<String, f64>> {
 
 pub const EQ_4_40: System = System {
     name: "(4.40) rigid-body acceleration",
-    source_lines: "752-756",
+    source_lines: "726",
     lines: &[
         check(
             "4.40",
@@ -619,7 +619,7 @@ fn velocity_samples() -> Vec<BTreeMap<String, f64>> {
 
 pub const CHAPTER_VI_KINEMATICS: System = System {
     name: "Chapter VI position and velocity",
-    source_lines: "877-930",
+    source_lines: "873-917",
     lines: &[
         check("6.2", "X", "ref_RX", "cos(theta)*(x + u) - sin(theta)*w + X1"),
         check("6.2", "Y", "ref_RY", "sin(theta)*(x + u) + cos(theta)*w + Y1"),
@@ -708,7 +708,7 @@ fn stress_samples() -> Vec<BTreeMap<String, f64>> {
 
 pub const CHAPTER_VIII_STRESS: System = System {
     name: "Chapter VIII stresses",
-    source_lines: "1268-1278",
+    source_lines: "1271-1277",
     lines: &[
         check("8.7", "sigma", "ref_sigma", "E*h*wxx + E*ux"),
         def("8.8", "factor of row 1", "f1", "E*h"),
@@ -777,7 +777,7 @@ fn condensation_samples() -> Vec<BTreeMap<String, f64>> {
 
 pub const APPENDIX_E_CONDENSATION: System = System {
     name: "Appendix E condensation",
-    source_lines: "2552-2628",
+    source_lines: "2556-2621",
     lines: &[
         check("E.34", "U2", "ref_U2", "q3*cos(theta1) + q4*sin(theta1)"),
         check("E.35", "V2", "ref_V2", "-q3*sin(theta1) + q4*cos(theta1)"),
