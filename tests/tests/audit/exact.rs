@@ -190,6 +190,56 @@ fn rotation_blocks(text: &str) -> Result<Poly, String> {
     Ok(sum)
 }
 
+/// d/dt of a polynomial in the element's time-dependent symbols: qᵢ → q̇ᵢ → q̈ᵢ, θ̇ → θ̈,
+/// ẋ₁ → ẍ₁, ẏ₁ → ÿ₁ (L, m, x and the constants do not vary).
+fn time_derivative(p: &Poly) -> Result<Poly, String> {
+    let mut out = Poly::zero();
+    for i in 0..8u16 {
+        out = out.add(&p.diff(Var::Q(i)).mul(&Poly::var(Var::QDot(i))));
+        out = out.add(&p.diff(Var::QDot(i)).mul(&Poly::var(Var::QDDot(i))));
+        if !p.diff(Var::QDDot(i)).is_zero() {
+            return Err("a second rate of q has no rate here".into());
+        }
+    }
+    for (v, rate) in [(Var::ThetaDot, Var::ThetaDDot), (Var::X1Dot, Var::X1DDot), (Var::Y1Dot, Var::Y1DDot)] {
+        out = out.add(&p.diff(v).mul(&Poly::var(rate)));
+    }
+    if [Var::ThetaDDot, Var::X1DDot, Var::Y1DDot, Var::C, Var::S].iter().any(|&v| !p.diff(v).is_zero()) {
+        return Err("a symbol whose rate is not needed here".into());
+    }
+    Ok(out)
+}
+
+/// `(u)^T -> (du/dt)^T` of one integration by parts of (7.11)–(7.17), ∫ (u)ᵀ δ(ṡ) dt =
+/// −∫ (du/dt)ᵀ δ(s) dt: both row vectors written by their j-th entries, with the names
+/// E_j, G_j, Lv_j (the vectors (E), (G), (L)) and sT_X_j, sdT_X_j, sddT_X_j ((s)ᵀ[X],
+/// (ṡ)ᵀ[X], (s̈)ᵀ[X] for X = A, At = [A]ᵀ, B, M). Residual: Σ_j (d/dt u_j − printed_j)².
+fn by_parts(text: &str) -> Result<Poly, String> {
+    let (u, du) = text.split_once(" -> ").ok_or("want 'U -> DU'")?;
+    let s = s_vec();
+    let sd = sd_vec();
+    let sdd = Matrix::column((0..8).map(|i| Poly::var(Var::QDDot(i as u16))).collect());
+    let a = obj("A");
+    let mats = [("A", a.clone()), ("At", a.transpose()), ("B", obj("B")), ("M", obj("M"))];
+    let mut sum = Poly::zero();
+    for j in 0..8 {
+        let mut names: Vec<(String, Poly)> = vec![
+            ("E_j".into(), obj("E").get(j, 0).clone()),
+            ("G_j".into(), obj("G").get(j, 0).clone()),
+            ("Lv_j".into(), obj("L").get(j, 0).clone()),
+        ];
+        for (k, x) in &mats {
+            for (pre, v) in [("sT", &s), ("sdT", &sd), ("sddT", &sdd)] {
+                names.push((format!("{pre}_{k}_j"), v.transpose().mul(x).get(0, j).clone()));
+            }
+        }
+        let names: Vec<(&str, Poly)> = names.iter().map(|(k, p)| (k.as_str(), p.clone())).collect();
+        let d = time_derivative(&read(u, &names)?)?.sub(&read(du, &names)?);
+        sum = sum.add(&d.pow(2));
+    }
+    Ok(sum)
+}
+
 pub const EXACT_CHECKS: &[ExactCheck] = &[
     ExactCheck {
         equation: "5.19",
@@ -576,6 +626,55 @@ pub const EXACT_CHECKS: &[ExactCheck] = &[
         source_lines: "2437-2452",
         printed: "c, -s, 0, 0; s, c, 0, 0; 0, 0, 1, 0; 0, 0, 0, 1",
         residual: rotation_blocks,
+    },
+    ExactCheck {
+        equation: "7.11",
+        entry: "integration by parts",
+        source_lines: "1088-1092",
+        printed: "2*x1dot*E_j -> 2*x1ddot*E_j",
+        residual: by_parts,
+    },
+    ExactCheck {
+        equation: "7.12",
+        entry: "integration by parts",
+        source_lines: "1096-1100",
+        printed: "2*sdT_B_j -> 2*sddT_B_j",
+        residual: by_parts,
+    },
+    ExactCheck {
+        equation: "7.13",
+        entry: "integration by parts",
+        source_lines: "1104-1110",
+        printed: "2*thetadot*sT_At_j -> 2*thetaddot*sT_At_j + 2*thetadot*sdT_At_j",
+        residual: by_parts,
+    },
+    ExactCheck {
+        equation: "7.14",
+        entry: "integration by parts",
+        source_lines: "1114-1118",
+        printed: "2*y1dot*G_j -> 2*y1ddot*G_j",
+        residual: by_parts,
+    },
+    ExactCheck {
+        equation: "7.15",
+        entry: "integration by parts",
+        source_lines: "1122-1126",
+        printed: "2*thetadot*Lv_j -> 2*thetaddot*Lv_j",
+        residual: by_parts,
+    },
+    ExactCheck {
+        equation: "7.16",
+        entry: "integration by parts",
+        source_lines: "1130-1134",
+        printed: "2*thetadot*sT_A_j -> 2*thetaddot*sT_A_j + 2*thetadot*sdT_A_j",
+        residual: by_parts,
+    },
+    ExactCheck {
+        equation: "7.17",
+        entry: "integration by parts",
+        source_lines: "1138-1142",
+        printed: "2*sdT_M_j -> 2*sddT_M_j",
+        residual: by_parts,
     },
     ExactCheck {
         equation: "E.9",
