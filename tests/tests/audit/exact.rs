@@ -190,6 +190,47 @@ fn rotation_blocks(text: &str) -> Result<Poly, String> {
     Ok(sum)
 }
 
+/// The j-th entries of the row vectors of (7.8)–(7.9) and (7.11)–(7.17), by name: E_j, G_j,
+/// Nv_j, Lv_j ((E), (G), (N), (L)) and sT_X_j, sdT_X_j, sddT_X_j ((s)ᵀ[X], (ṡ)ᵀ[X], (s̈)ᵀ[X]
+/// for X = A, At = [A]ᵀ, B, M, K).
+fn row_names(j: usize) -> Vec<(String, Poly)> {
+    let s = s_vec();
+    let sd = sd_vec();
+    let sdd = Matrix::column((0..8).map(|i| Poly::var(Var::QDDot(i as u16))).collect());
+    let a = obj("A");
+    let mats = [("A", a.clone()), ("At", a.transpose()), ("B", obj("B")), ("M", obj("M")), ("K", obj("K"))];
+    let mut names: Vec<(String, Poly)> = vec![
+        ("E_j".into(), obj("E").get(j, 0).clone()),
+        ("G_j".into(), obj("G").get(j, 0).clone()),
+        ("Nv_j".into(), obj("N").get(j, 0).clone()),
+        ("Lv_j".into(), obj("L").get(j, 0).clone()),
+    ];
+    for (k, x) in &mats {
+        for (pre, v) in [("sT", &s), ("sdT", &sd), ("sddT", &sdd)] {
+            names.push((format!("{pre}_{k}_j"), v.transpose().mul(x).get(0, j).clone()));
+        }
+    }
+    names
+}
+
+/// `COEFFICIENT OF delta(sdot) ; COEFFICIENT OF delta(s)` of the variation of LF (7.8,
+/// 7.9), by entries j, against the gradients ∂LF/∂q̇ⱼ and ∂LF/∂qⱼ of LF = T − ½(s)ᵀ[K](s),
+/// T the integral of (6.12) (gravity left out, as (7.8) drops it).
+fn variation(text: &str) -> Result<Poly, String> {
+    let (on_rates, on_s) = text.split_once(" ; ").ok_or("want 'DELTA_SDOT ; DELTA_S'")?;
+    let s = s_vec();
+    let lf = kinetic_energy_integral().sub(&form(&s, &obj("K"), &s).mul(&parse("1/2").unwrap()));
+    let mut sum = Poly::zero();
+    for j in 0..8 {
+        let names = row_names(j);
+        let names: Vec<(&str, Poly)> = names.iter().map(|(k, p)| (k.as_str(), p.clone())).collect();
+        let d_rate = read(on_rates, &names)?.sub(&lf.diff(Var::QDot(j as u16)));
+        let d_s = read(on_s, &names)?.sub(&lf.diff(Var::Q(j as u16)));
+        sum = sum.add(&d_rate.pow(2)).add(&d_s.pow(2));
+    }
+    Ok(sum)
+}
+
 /// d/dt of a polynomial in the element's time-dependent symbols: qᵢ → q̇ᵢ → q̈ᵢ, θ̇ → θ̈,
 /// ẋ₁ → ẍ₁, ẏ₁ → ÿ₁ (L, m, x and the constants do not vary).
 fn time_derivative(p: &Poly) -> Result<Poly, String> {
@@ -211,28 +252,13 @@ fn time_derivative(p: &Poly) -> Result<Poly, String> {
 }
 
 /// `(u)^T -> (du/dt)^T` of one integration by parts of (7.11)–(7.17), ∫ (u)ᵀ δ(ṡ) dt =
-/// −∫ (du/dt)ᵀ δ(s) dt: both row vectors written by their j-th entries, with the names
-/// E_j, G_j, Lv_j (the vectors (E), (G), (L)) and sT_X_j, sdT_X_j, sddT_X_j ((s)ᵀ[X],
-/// (ṡ)ᵀ[X], (s̈)ᵀ[X] for X = A, At = [A]ᵀ, B, M). Residual: Σ_j (d/dt u_j − printed_j)².
+/// −∫ (du/dt)ᵀ δ(s) dt: both row vectors written by their j-th entries ([`row_names`]).
+/// Residual: Σ_j (d/dt u_j − printed_j)².
 fn by_parts(text: &str) -> Result<Poly, String> {
     let (u, du) = text.split_once(" -> ").ok_or("want 'U -> DU'")?;
-    let s = s_vec();
-    let sd = sd_vec();
-    let sdd = Matrix::column((0..8).map(|i| Poly::var(Var::QDDot(i as u16))).collect());
-    let a = obj("A");
-    let mats = [("A", a.clone()), ("At", a.transpose()), ("B", obj("B")), ("M", obj("M"))];
     let mut sum = Poly::zero();
     for j in 0..8 {
-        let mut names: Vec<(String, Poly)> = vec![
-            ("E_j".into(), obj("E").get(j, 0).clone()),
-            ("G_j".into(), obj("G").get(j, 0).clone()),
-            ("Lv_j".into(), obj("L").get(j, 0).clone()),
-        ];
-        for (k, x) in &mats {
-            for (pre, v) in [("sT", &s), ("sdT", &sd), ("sddT", &sdd)] {
-                names.push((format!("{pre}_{k}_j"), v.transpose().mul(x).get(0, j).clone()));
-            }
-        }
+        let names = row_names(j);
         let names: Vec<(&str, Poly)> = names.iter().map(|(k, p)| (k.as_str(), p.clone())).collect();
         let d = time_derivative(&read(u, &names)?)?.sub(&read(du, &names)?);
         sum = sum.add(&d.pow(2));
@@ -626,6 +652,20 @@ pub const EXACT_CHECKS: &[ExactCheck] = &[
         source_lines: "2437-2452",
         printed: "c, -s, 0, 0; s, c, 0, 0; 0, 0, 1, 0; 0, 0, 0, 1",
         residual: rotation_blocks,
+    },
+    ExactCheck {
+        equation: "7.8",
+        entry: "variation of LF",
+        source_lines: "1050-1058",
+        printed: "1/2*m*(2*x1dot*E_j + sdT_B_j + sdT_B_j - 2*thetadot*sT_At_j + 2*y1dot*G_j + 2*thetadot*Lv_j + 2*thetadot*sT_A_j + sdT_M_j + sdT_M_j) ; 1/2*m*(-2*thetadot*sdT_A_j - 2*x1dot*thetadot*G_j + thetadot^2*sT_M_j + thetadot^2*sT_M_j + 2*y1dot*thetadot*E_j + 2*thetadot^2*Nv_j + thetadot^2*sT_B_j + thetadot^2*sT_B_j + 2*thetadot*sdT_At_j) - 1/2*sT_K_j - 1/2*sT_K_j",
+        residual: variation,
+    },
+    ExactCheck {
+        equation: "7.9",
+        entry: "variation of LF",
+        source_lines: "1060-1068",
+        printed: "1/2*m*(2*x1dot*E_j + 2*sdT_B_j - 2*thetadot*sT_A_j + 2*y1dot*G_j + 2*thetadot*Lv_j + 2*thetadot*sT_A_j + 2*sdT_M_j) ; 1/2*m*(-2*thetadot*sdT_A_j - 2*x1dot*thetadot*G_j + 2*thetadot^2*sT_M_j + 2*y1dot*thetadot*E_j + 2*thetadot^2*Nv_j + 2*thetadot^2*sT_B_j + 2*thetadot*sdT_A_j) - sT_K_j",
+        residual: variation,
     },
     ExactCheck {
         equation: "7.11",
