@@ -13,6 +13,7 @@ pub mod inverse_dynamics;
 pub mod kinematics;
 pub mod modes;
 pub mod outputs;
+pub mod periodic;
 pub mod plot;
 pub mod report;
 pub mod rigid_fe;

@@ -258,7 +258,7 @@ pub fn summary_json(sys: &System, result: &RunResult, info: &RunInfo) -> serde_j
         })
         .collect();
     let buckling = crate::axial_force::buckling(sys, result).unwrap_or_default();
-    serde_json::json!({
+    let mut summary = serde_json::json!({
         "scene_file": info.scene_file,
         "title": info.scene.title,
         "integrator": info.integrator,
@@ -285,7 +285,11 @@ pub fn summary_json(sys: &System, result: &RunResult, info: &RunInfo) -> serde_j
         "buckling": buckling,
         "warnings": info.warnings,
         "scene": info.scene,
-    })
+    });
+    if let Some(periodic) = &result.periodic {
+        summary["periodic"] = periodic.clone();
+    }
+    summary
 }
 
 /// Writes every output of a run into `dir`, atomically.

@@ -465,6 +465,17 @@ pub struct RunSpec {
     /// Start from the quasi-static deflection (`quasi-static`) or at rest (`rest`).
     #[serde(default)]
     pub start: Start,
+    /// How the periodic steady state is found: `shooting` (one solve on the monodromy
+    /// matrix, `crate::periodic`) or `integrate` (revolution after revolution until two
+    /// agree); absent: whichever `crate::periodic::resolve` measured faster for the model.
+    pub steady_state: Option<SteadyStateMethod>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum SteadyStateMethod {
+    Shooting,
+    Integrate,
 }
 
 fn steady_tol() -> f64 {
@@ -481,6 +492,7 @@ impl Default for RunSpec {
             max_revolutions: max_revs(),
             min_revolutions: 1,
             start: Start::default(),
+            steady_state: None,
         }
     }
 }

@@ -185,26 +185,60 @@ impl System {
     /// Before a step from time t: keep the reduction well conditioned, choosing new dependent
     /// DOFs (and carrying the state over) when needed. Returns whether it changed.
     pub fn prepare_step(&mut self, t: f64, state: &mut State) -> Result<bool, RunError> {
-        let Some(red) = &mut self.reduction else { return Ok(false) };
+        let Some(change) = self.rechoose(t, false)? else { return Ok(false) };
+        let n = state.x.len();
+        let column = |v: &DVector<f64>| DMatrix::from_column_slice(n, 1, v.as_slice());
+        let (mut x, mut v, mut a) = (column(&state.x), column(&state.v), column(&state.a));
+        change.carry(&mut x, &mut v, &mut a);
+        (state.x, state.v, state.a) = (x.column(0).into(), v.column(0).into(), a.column(0).into());
+        Ok(true)
+    }
+
+    /// Chooses new dependent DOFs at time t when the elimination is near its limit (or
+    /// always, with `force`), and returns the change of coordinates for the caller to carry
+    /// its states over (`None`: unchanged, or nothing eliminated).
+    pub fn rechoose(&mut self, t: f64, force: bool) -> Result<Option<CoordinateChange>, RunError> {
+        let Some(red) = &mut self.reduction else { return Ok(None) };
         let states = self.model.mechanism.solve(self.drive.crank(t))?;
         // Re-choose a little before the limit so that no evaluation inside the step crosses it.
-        let needs = red.update_checked(&self.constraints, &states, 2.0 * REPIVOT_RATIO).is_err();
+        let needs = force || red.update_checked(&self.constraints, &states, 2.0 * REPIVOT_RATIO).is_err();
         if !needs {
-            return Ok(false);
+            return Ok(None);
         }
-        // Carry the physical state over: S = T S_r, Ṡ = T Ṡ_r + Ṫ S_r,
-        // S̈ = T S̈_r + 2Ṫ Ṡ_r + T̈ S_r (the new coordinates are a subset of S).
         red.update_checked(&self.constraints, &states, 0.0).map_err(RunError::Model)?;
-        let x = &red.t * &state.x;
-        let v = &red.t * &state.v + &red.t_dot * &state.x;
-        let a = &red.t * &state.a + &red.t_dot * &state.v * 2.0 + &red.t_ddot * &state.x;
         let new = Reduction::new(&self.constraints, self.model.dofs, &states).map_err(RunError::Model)?;
-        state.x = new.restrict(&x);
-        state.v = new.restrict(&v);
-        state.a = new.restrict(&a);
+        let change = CoordinateChange {
+            t: red.t.clone(),
+            t_dot: red.t_dot.clone(),
+            t_ddot: red.t_ddot.clone(),
+            independent: new.independent.clone(),
+        };
         *red = new;
         self.repivots += 1;
-        Ok(true)
+        Ok(Some(change))
+    }
+}
+
+/// A new choice of independent coordinates at one instant: the old elimination [T], Ṫ, T̈
+/// and the new independent DOFs (a subset of the physical DOFs).
+pub struct CoordinateChange {
+    t: DMatrix<f64>,
+    t_dot: DMatrix<f64>,
+    t_ddot: DMatrix<f64>,
+    independent: Vec<usize>,
+}
+
+impl CoordinateChange {
+    /// Carries states (one per column) over: S = T S_r, Ṡ = T Ṡ_r + Ṫ S_r,
+    /// S̈ = T S̈_r + 2Ṫ Ṡ_r + T̈ S_r, then the new coordinates are read off S. A linear map, so
+    /// the monodromy matrix goes through it too.
+    pub fn carry(&self, x: &mut DMatrix<f64>, v: &mut DMatrix<f64>, a: &mut DMatrix<f64>) {
+        let xf = &self.t * &*x;
+        let vf = &self.t * &*v + &self.t_dot * &*x;
+        let af = &self.t * &*a + &self.t_dot * &*v * 2.0 + &self.t_ddot * &*x;
+        *x = xf.select_rows(self.independent.iter());
+        *v = vf.select_rows(self.independent.iter());
+        *a = af.select_rows(self.independent.iter());
     }
 }
 
@@ -287,6 +321,9 @@ pub struct RunResult {
     pub repivots: usize,
     pub reduced_dofs: usize,
     pub full_dofs: usize,
+    /// The periodic steady state's report (method, closure, Floquet multipliers), from
+    /// `crate::periodic`; `summary.json` shows it as `periodic`.
+    pub periodic: Option<serde_json::Value>,
 }
 
 /// The largest condition numbers of the matrix the integrator solved with (implicit: the
@@ -304,7 +341,7 @@ pub struct ConditionReport {
 }
 
 impl ConditionReport {
-    fn add(report: &mut Option<ConditionReport>, c: ConditionNumbers, crank_deg: f64) {
+    pub(crate) fn add(report: &mut Option<ConditionReport>, c: ConditionNumbers, crank_deg: f64) {
         let r = report.get_or_insert(ConditionReport {
             assembled: 0.0,
             equilibrated: 0.0,
@@ -469,6 +506,7 @@ pub fn run(scene: &Scene, sys: &mut System, integrator: &mut dyn Integrator, mut
                 repivots: sys.repivots,
                 reduced_dofs: n,
                 full_dofs: sys.model.dofs,
+                periodic: None,
             });
         }
         previous = Some(samples);
@@ -498,7 +536,7 @@ fn relative_change(a: &[Sample], b: &[Sample]) -> f64 {
     }
 }
 
-fn sample(sys: &System, state: &State) -> Result<Sample, RunError> {
+pub(crate) fn sample(sys: &System, state: &State) -> Result<Sample, RunError> {
     let (crank, states) = sys.states(state.t)?;
     let full = sys.expand(&state.x);
     let x = full.as_slice();

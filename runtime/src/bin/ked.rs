@@ -36,9 +36,29 @@ enum Command {
         /// Override the scene's maximum number of revolutions.
         #[arg(long)]
         max_revolutions: Option<usize>,
+        /// Override the scene's run.steady_state: shooting (one solve on the monodromy
+        /// matrix) or integrate (revolution after revolution until two agree).
+        #[arg(long)]
+        steady_state: Option<String>,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Floquet stability against crank speed: at each speed (the drive at that constant
+    /// speed) the monodromy matrix of one revolution and its multipliers; stability.csv and
+    /// stability.svg (spectral radius, unstable speeds shaded) in the output directory.
+    Stability {
+        /// The scene file (TOML).
+        scene: PathBuf,
+        /// Speeds FROM:TO:N in rpm (N evenly spaced speeds, FROM and TO included).
+        #[arg(long)]
+        rpm: String,
+        /// The output directory; replaced as a whole when the map is done.
+        #[arg(long, default_value = "stability")]
+        out: PathBuf,
+        /// Worker threads (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Rank each effect's contribution for a scene: every link's peak midspan bending strain
     /// with each effect alone switched (off if the scene has it on, on if off), and the
@@ -325,8 +345,10 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             integrator,
             step_deg,
             max_revolutions,
+            steady_state,
             quiet,
-        } => run_scene(&scene, &out, integrator, step_deg, max_revolutions, quiet),
+        } => run_scene(&scene, &out, integrator, step_deg, max_revolutions, steady_state, quiet),
+        Command::Stability { scene, rpm, out, threads } => stability(&scene, &rpm, &out, threads),
         Command::Kernel { element, block, frame, set } => kernel(element, block, frame, &set),
         Command::Effects { scene } => effects(&scene),
         Command::BenchEffects { scene, batches } => bench_effects(&scene, batches),
@@ -550,10 +572,11 @@ fn run_scene(
     integrator: Option<String>,
     step_deg: Option<f64>,
     max_revolutions: Option<usize>,
+    steady_state: Option<String>,
     quiet: bool,
 ) -> Result<ExitCode, String> {
     use ked_runtime::scene::Scene;
-    use ked_runtime::simulate::{check_stiffness, run, System};
+    use ked_runtime::simulate::{check_stiffness, System};
     let mut text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
     // Command-line overrides go through the same validation as the file.
     let file = path.display().to_string();
@@ -567,6 +590,13 @@ fn run_scene(
     if let Some(n) = max_revolutions {
         scene.run.max_revolutions = n;
     }
+    if let Some(m) = steady_state {
+        scene.run.steady_state = Some(match m.as_str() {
+            "shooting" => ked_runtime::scene::SteadyStateMethod::Shooting,
+            "integrate" => ked_runtime::scene::SteadyStateMethod::Integrate,
+            _ => return Err(format!("--steady-state {m}: unknown (known: shooting, integrate)")),
+        });
+    }
     text = toml::to_string(&scene).map_err(|e| e.to_string())?;
     let scene = Scene::parse(&text, &format!("{file} (with command-line overrides)")).map_err(|e| e.to_string())?;
     let started = std::time::Instant::now();
@@ -575,7 +605,7 @@ fn run_scene(
     let mut integ = ked_runtime::simulate::integrator(&scene.integrator, ked_runtime::integrators::Dynamics::dofs(&sys));
     let mut bar: Option<indicatif::ProgressBar> = None;
     let max = scene.run.max_revolutions as u64;
-    let result = run(&scene, &mut sys, integ.as_mut(), |rev, change| {
+    let mut progress = |rev: usize, change: f64| {
         if quiet {
             return;
         }
@@ -588,13 +618,15 @@ fn run_scene(
             b.set_position(rev as u64);
             b.set_message(format!("change {change:.2e}"));
         }
-    })
-    .map_err(|e| format!("{file}: {e}"))?;
+    };
+    let method = ked_runtime::periodic::resolve(&scene, ked_runtime::integrators::Dynamics::dofs(&sys));
+    let (result, periodic_warnings) = periodic_run(&scene, &mut sys, integ.as_mut(), method, &mut progress).map_err(|e| format!("{file}: {e}"))?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
     let wall = started.elapsed().as_secs_f64();
     let mut warnings = ked_runtime::checks::spin_warnings(&sys, scene.drive.speed.0);
+    warnings.extend(periodic_warnings);
     let max_defl = result.samples.iter().map(|s| s.deflection_ratio).fold(0.0, f64::max);
     if max_defl > scene.limits.deflection_fraction {
         warnings.push(format!(
@@ -633,13 +665,71 @@ fn run_scene(
     } else {
         String::new()
     };
+    let how = match method {
+        ked_runtime::scene::SteadyStateMethod::Shooting => format!("periodic by shooting, closing to {:.1e} after", result.steady_change),
+        ked_runtime::scene::SteadyStateMethod::Integrate => "steady after".to_string(),
+    };
     println!(
-        "steady after {} revolutions{ran} ({} steps, {:.2} s); results in {}",
+        "{how} {} revolutions{ran} ({} steps, {:.2} s); results in {}",
         result.steady_after,
         result.steps,
         wall,
         out.display()
     );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The steady state by the scene's method, with the Floquet analysis of its model in
+/// `result.periodic`; returns the warnings it gives.
+fn periodic_run(
+    scene: &ked_runtime::scene::Scene,
+    sys: &mut ked_runtime::simulate::System,
+    integ: &mut dyn ked_runtime::integrators::Integrator,
+    method: ked_runtime::scene::SteadyStateMethod,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<(ked_runtime::simulate::RunResult, Vec<String>), String> {
+    use ked_runtime::periodic;
+    use ked_runtime::scene::SteadyStateMethod;
+    let rpm = scene.drive.speed.0.abs() * 30.0 / std::f64::consts::PI;
+    match method {
+        SteadyStateMethod::Shooting => {
+            let (mut result, report) = periodic::shoot(scene, sys, integ, progress).map_err(|e| e.to_string())?;
+            result.periodic = Some(periodic::summary(method, Some(&report), &report.floquet, "the scene's integrator"));
+            Ok((result, report.warnings))
+        }
+        SteadyStateMethod::Integrate => {
+            let mut result = ked_runtime::simulate::run(scene, sys, integ, progress).map_err(|e| e.to_string())?;
+            let (floquet, name) = periodic::floquet_of_scene(scene, sys).map_err(|e| e.to_string())?;
+            result.periodic = Some(periodic::summary(method, None, &floquet, name));
+            Ok((result, periodic::floquet_warnings(&floquet, rpm)))
+        }
+    }
+}
+
+fn stability(path: &std::path::Path, rpm: &str, out: &std::path::Path, threads: Option<usize>) -> Result<ExitCode, String> {
+    let file = path.display().to_string();
+    let scene = ked_runtime::scene::Scene::load(path).map_err(|e| e.to_string())?;
+    let rpms = ked_runtime::periodic::parse_rpm_range(rpm)?;
+    let bar = indicatif::ProgressBar::new(rpms.len() as u64);
+    bar.set_style(indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} speeds").unwrap());
+    let rows = ked_runtime::periodic::stability(&scene, &rpms, threads, &bar).map_err(|e| format!("{file}: {e}"))?;
+    bar.finish_and_clear();
+    let title = if scene.title.is_empty() { file.clone() } else { scene.title.clone() };
+    ked_runtime::periodic::write_stability(out, &rows, &title)?;
+    let unstable: Vec<&ked_runtime::periodic::StabilityRow> = rows.iter().filter(|r| r.floquet.unstable > 0).collect();
+    let worst = rows.iter().max_by(|a, b| a.floquet.spectral_radius.total_cmp(&b.floquet.spectral_radius));
+    println!(
+        "{file}: {} speeds from {} to {} rpm, {} unstable",
+        rows.len(),
+        rpms[0],
+        rpms[rpms.len() - 1],
+        unstable.len()
+    );
+    if let Some(w) = worst {
+        let mode = w.floquet.dominant.as_ref().map_or(String::new(), |d| format!(": {}", d.describe()));
+        println!("largest spectral radius {:.6} at {:.2} rpm{mode}", w.floquet.spectral_radius, w.rpm);
+    }
+    println!("results in {}", out.display());
     Ok(ExitCode::SUCCESS)
 }
 

@@ -43,7 +43,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::lu::{CachedLu, ConditionNumbers};
 use super::{all_finite, check_dimensions, consistent_acceleration};
-use super::{Dynamics, Integrator, IntegratorError, LinearSystem, State, StepStats};
+use super::{Block, Dynamics, Integrator, IntegratorError, LinearSystem, State, StepStats};
 
 /// The four parameters of the generalized-α family.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -144,6 +144,82 @@ impl GeneralizedAlpha {
         self.lu.condition_number()
     }
 
+    /// The consistent accelerations of every column of `block` at time `t`,
+    /// a = M⁻¹(F − C v − K x): what [`Integrator::start`] does for one state.
+    pub fn start_block(&mut self, dynamics: &mut dyn Dynamics, t: f64, block: &mut Block) -> Result<(), IntegratorError> {
+        self.resize(dynamics.dofs());
+        assert_eq!(block.x.nrows(), self.sys.dofs(), "block of the wrong size");
+        self.started = false;
+        dynamics.evaluate(t, &mut self.sys)?;
+        if !self.sys.is_finite() || !block_finite(block) {
+            return Err(IntegratorError::NonFinite { time: t });
+        }
+        self.lu.factor(&self.sys.mass).map_err(|_| IntegratorError::Singular { time: t })?;
+        let [r, _, _] = &mut block.work;
+        let mut r = std::mem::take(r);
+        block.residual(&self.sys, &block.x, &block.v, &mut r);
+        self.lu.solve_columns_in_place(&mut r);
+        std::mem::swap(&mut block.a, &mut r);
+        block.work[0] = r;
+        self.started = true;
+        Ok(())
+    }
+
+    /// Advances every column of `block` from `t` by one step `dt`, with the same evaluation
+    /// instant, effective matrix and update as [`Integrator::advance`], one factorisation
+    /// for all columns.
+    pub fn advance_block(&mut self, dynamics: &mut dyn Dynamics, t: f64, dt: f64, block: &mut Block) -> Result<(), IntegratorError> {
+        assert!(self.started, "advance before start");
+        assert!(dt > 0.0 && dt.is_finite(), "the step must be positive and finite, got {dt}");
+        let AlphaParameters { alpha_m, alpha_f, beta, gamma } = self.params;
+        let h = dt;
+        let t_star = t + (1.0 - alpha_f) * h;
+        dynamics.evaluate(t_star, &mut self.sys)?;
+        let (cm, cc, ck) = (1.0 - alpha_m, (1.0 - alpha_f) * gamma * h, (1.0 - alpha_f) * beta * h * h);
+        let LinearSystem { mass, damping, stiffness, .. } = &self.sys;
+        let mut finite = true;
+        for (((s, m), c), k) in self
+            .effective
+            .as_mut_slice()
+            .iter_mut()
+            .zip(mass.as_slice())
+            .zip(damping.as_slice())
+            .zip(stiffness.as_slice())
+        {
+            *s = cm * m + cc * c + ck * k;
+            finite &= s.is_finite();
+        }
+        if !finite {
+            return Err(IntegratorError::NonFinite { time: t_star });
+        }
+        self.lu.factor(&self.effective).map_err(|_| IntegratorError::Singular { time: t_star })?;
+        let [mut xt, mut vt, mut r] = std::mem::take(&mut block.work);
+        // x̃ = x + (1 − α_f)(h v + (½ − β) h² a),  ṽ = v + (1 − α_f)(1 − γ) h a
+        xt.copy_from(&block.x);
+        add_scaled(&mut xt, (1.0 - alpha_f) * h, &block.v);
+        add_scaled(&mut xt, (1.0 - alpha_f) * (0.5 - beta) * h * h, &block.a);
+        vt.copy_from(&block.v);
+        add_scaled(&mut vt, (1.0 - alpha_f) * (1.0 - gamma) * h, &block.a);
+        // S a_{n+1} = F − α_m M a − C ṽ − K x̃
+        block.residual(&self.sys, &xt, &vt, &mut r);
+        if alpha_m != 0.0 {
+            r.gemm(-alpha_m, &self.sys.mass, &block.a, 1.0);
+        }
+        self.lu.solve_columns_in_place(&mut r);
+        // x_{n+1} = x + h v + h²((½ − β) a + β a_{n+1}),  v_{n+1} = v + h((1 − γ) a + γ a_{n+1})
+        add_scaled(&mut block.x, h, &block.v);
+        add_scaled(&mut block.x, (0.5 - beta) * h * h, &block.a);
+        add_scaled(&mut block.x, beta * h * h, &r);
+        add_scaled(&mut block.v, (1.0 - gamma) * h, &block.a);
+        add_scaled(&mut block.v, gamma * h, &r);
+        std::mem::swap(&mut block.a, &mut r);
+        block.work = [xt, vt, r];
+        if !block_finite(block) {
+            return Err(IntegratorError::NonFinite { time: t + h });
+        }
+        Ok(())
+    }
+
     fn resize(&mut self, n: usize) {
         if self.sys.dofs() != n {
             *self = Self::named(n, self.params, self.name);
@@ -239,4 +315,14 @@ impl Integrator for GeneralizedAlpha {
     fn condition_numbers(&mut self) -> Option<ConditionNumbers> {
         self.lu.condition_numbers()
     }
+}
+
+/// Whether every entry of a block's states is finite.
+pub(crate) fn block_finite(block: &Block) -> bool {
+    [&block.x, &block.v, &block.a].iter().all(|m| all_finite(m.as_slice()))
+}
+
+/// `y += c x`, entry by entry, without allocating.
+fn add_scaled(y: &mut DMatrix<f64>, c: f64, x: &DMatrix<f64>) {
+    y.zip_apply(x, |yi, xi| *yi += c * xi);
 }

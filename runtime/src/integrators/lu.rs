@@ -216,6 +216,29 @@ impl Lu {
         self.apply_scale(b);
     }
 
+    /// Overwrites every column of `b` with `A⁻¹` times it: one factorisation, many
+    /// right-hand sides (the propagation of a monodromy matrix, `crate::periodic`).
+    ///
+    /// # Panics
+    /// If there is no valid factorisation or `b` has the wrong number of rows.
+    pub fn solve_columns_in_place(&self, b: &mut DMatrix<f64>) {
+        assert!(self.valid, "solve with no valid LU factorisation");
+        assert_eq!(b.nrows(), self.dim(), "right-hand sides of the wrong length");
+        let n = self.dim();
+        if n == 0 {
+            return;
+        }
+        for col in b.as_mut_slice().chunks_exact_mut(n) {
+            if self.equilibrate {
+                col.iter_mut().zip(self.scale.iter()).for_each(|(x, d)| *x *= d);
+            }
+            self.solve_factored_slice(col);
+            if self.equilibrate {
+                col.iter_mut().zip(self.scale.iter()).for_each(|(x, d)| *x *= d);
+            }
+        }
+    }
+
     fn apply_scale(&self, b: &mut DVector<f64>) {
         if self.equilibrate {
             b.component_mul_assign(&self.scale);
@@ -224,9 +247,12 @@ impl Lu {
 
     /// `b ← F⁻¹ b` for the matrix F factored (D A D, or A).
     fn solve_factored_in_place(&self, b: &mut DVector<f64>) {
+        self.solve_factored_slice(b.as_mut_slice());
+    }
+
+    fn solve_factored_slice(&self, b: &mut [f64]) {
         let n = self.dim();
         let lu = self.lu.as_slice();
-        let b = b.as_mut_slice();
         for (k, &p) in self.pivots.iter().enumerate() {
             b.swap(k, p);
         }
@@ -427,6 +453,11 @@ impl CachedLu {
 
     pub fn solve_in_place(&self, b: &mut DVector<f64>) {
         self.lu.solve_in_place(b);
+    }
+
+    /// Every column of `b` ← A⁻¹ times it (see [`Lu::solve_columns_in_place`]).
+    pub fn solve_columns_in_place(&self, b: &mut DMatrix<f64>) {
+        self.lu.solve_columns_in_place(b);
     }
 
     /// Estimated 1-norm condition number `‖A‖₁‖A⁻¹‖₁` of the matrix last factored (computed

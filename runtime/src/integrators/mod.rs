@@ -72,6 +72,43 @@ impl LinearSystem {
     }
 }
 
+/// Many states advanced together by one integrator, sharing each step's evaluation and
+/// factorisation: column j of `x`, `v`, `a` is one state. The first `forced` columns carry the
+/// force f(t) (a particular response), the others are homogeneous responses (f = 0), whose
+/// propagation over a period is the monodromy matrix (`crate::periodic`).
+#[derive(Clone, Debug)]
+pub struct Block {
+    pub x: DMatrix<f64>,
+    pub v: DMatrix<f64>,
+    pub a: DMatrix<f64>,
+    pub forced: usize,
+    work: [DMatrix<f64>; 3],
+}
+
+impl Block {
+    /// `columns` states of n unknowns, all zero.
+    pub fn zeros(n: usize, columns: usize, forced: usize) -> Block {
+        assert!(forced <= columns, "more forced columns than columns");
+        let z = DMatrix::zeros(n, columns);
+        Block {
+            x: z.clone(),
+            v: z.clone(),
+            a: z.clone(),
+            forced,
+            work: [z.clone(), z.clone(), z],
+        }
+    }
+
+    /// `r = F − C v − K x` for every column, F = f in the forced columns and 0 elsewhere.
+    fn residual(&self, sys: &LinearSystem, x: &DMatrix<f64>, v: &DMatrix<f64>, r: &mut DMatrix<f64>) {
+        r.gemm(-1.0, &sys.damping, v, 0.0);
+        r.gemm(-1.0, &sys.stiffness, x, 1.0);
+        for j in 0..self.forced {
+            r.column_mut(j).axpy(1.0, &sys.force, 1.0);
+        }
+    }
+}
+
 /// A model that can evaluate its equations of motion at any time.
 pub trait Dynamics {
     /// Number of unknowns.

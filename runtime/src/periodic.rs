@@ -1,0 +1,921 @@
+//! The periodic steady state in one solve, and its stability: shooting on the monodromy
+//! matrix, Floquet multipliers, stability against speed.
+//!
+//! A KED model is linear with coefficients periodic in the crank angle,
+//! M(t) s̈ + C(t) ṡ + K(t) s = f(t), period T = 2π/ω. One revolution of an integrator with a
+//! fixed step is then an affine map of its state, z(T) = Φ z(0) + p. Its fixed point
+//! z₀ = (I − Φ)⁻¹ p is the periodic solution *of the integrator*, whatever the damping, and the
+//! eigenvalues of Φ (the Floquet multipliers) say whether it is stable: spectral radius ρ(Φ)
+//! below 1, every other motion decays into it; above 1, a parametric instability grows.
+//!
+//! **The map is the integrator's own.** [`period_map`] advances the particular response and
+//! the homogeneous responses of every state direction together ([`Block`]) through the step
+//! of the implicit integrator in use ([`GeneralizedAlpha::advance_block`]: the same evaluation
+//! instant, effective matrix and update, one factorisation per step for all right-hand sides).
+//! The state is (x, v) for Newmark (its acceleration satisfies the equation of motion at every
+//! step, so it is a function of x and v) and (x, v, a) for generalized-α, whose algorithmic
+//! acceleration is a state of its own. When the constraint elimination chooses new
+//! independent coordinates during the revolution, every column goes through the same linear
+//! change of coordinates ([`CoordinateChange`]) and restart as the run's single state, and at
+//! the end of the period the coordinates of t = 0 are restored, so that Φ maps the state at 0
+//! to the state at T in the same coordinates.
+//!
+//! **Shooting** ([`shoot`]) is Newton's method on the periodic condition z(T; z₀) = z₀ with
+//! the monodromy matrix as Jacobian: z₀ ← z₀ + (I − Φ)⁻¹ (z(T; z₀) − z₀). The models of
+//! ked are linear in the elastic state (no term of the equations depends on it), so one
+//! iteration from z₀ = 0 is exact up to round-off; the revolution that then samples the
+//! outputs with the run's own integrator checks that it closes, and a further iteration runs
+//! when it does not close to [`CLOSURE_TARGET`]. The adaptive Runge–Kutta pair chooses its
+//! steps from the state, so its revolution is not an affine map: shooting refuses it.
+//!
+//! **Resonance.** Without damping the periodic solution exists unless a multiplier is 1; the
+//! distance of the nearest multiplier from 1 and the smallest singular value of I − Φ are
+//! reported, and a singular I − Φ is refused with the speed and the mode.
+
+use std::f64::consts::{PI, TAU};
+
+use nalgebra::{Complex, DMatrix, DVector};
+
+use crate::integrators::lu::Lu;
+use crate::integrators::{AlphaParameters, Block, Dynamics, GeneralizedAlpha, Integrator, IntegratorError, State, StepStats};
+use crate::kinematics::AnyDrive;
+use crate::scene::{DriveProfile, IntegratorSpec, Quantity, Scene, SteadyStateMethod};
+use crate::simulate::{ConditionReport, CoordinateChange, RunError, RunResult, System};
+
+/// Shooting's target for the closure ‖z(T) − z₀‖/‖z₀‖ of the sampled revolution. A linear
+/// model closes to round-off amplified by the condition of I − Φ (measured: 1e-13 to 1e-11
+/// on the bundled scenes); a closure above this target asks for another Newton iteration.
+pub const CLOSURE_TARGET: f64 = 1e-8;
+
+/// Newton iterations of shooting before it gives up.
+pub const MAX_NEWTON_ITERATIONS: usize = 4;
+
+/// A multiplier counts as unstable when |μ| > 1 + this. On an undamped model the multipliers
+/// of a stable motion lie on the unit circle up to the eigensolver's round-off (about
+/// ε‖Φ‖ for simple multipliers, √ε ≈ 1.5e-8 for the double multipliers at the edge of an
+/// instability region); 1e-6 stays above both.
+pub const UNSTABLE_MARGIN: f64 = 1e-6;
+
+/// When the nearest multiplier is within this distance of 1, the periodic solution is
+/// reported as near resonance: I − Φ then amplifies the forcing by more than 1000.
+pub const NEAR_RESONANCE: f64 = 1e-3;
+
+/// Why a periodic computation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PeriodicError {
+    #[error("{0}")]
+    Run(#[from] RunError),
+    #[error("integration failed at crank angle {crank_deg:.2} deg: {source}")]
+    Integration { crank_deg: f64, source: IntegratorError },
+    #[error(
+        "run.steady_state = \"shooting\" needs an implicit integrator (newmark or generalized-alpha): the adaptive \
+         Runge-Kutta pair chooses its steps from the state, so its revolution is not an affine map; use \
+         steady_state = \"integrate\""
+    )]
+    Adaptive,
+    #[error("run.steady_state = \"shooting\" needs a periodic drive (drive.profile = \"constant\"): a spin-up is not periodic")]
+    NotPeriodic,
+    #[error(
+        "no periodic solution at {rpm:.3} rpm: a Floquet multiplier is 1 (resonance; I - Phi is singular, nearest \
+         multiplier {re:.9} {im:+.9}i){mode}"
+    )]
+    Resonance { rpm: f64, re: f64, im: f64, mode: String },
+    #[error(
+        "shooting did not close after {iterations} Newton iterations: the sampled revolution ends {closure:.3e} \
+         (relative) from where it started, tolerance {tolerance:.1e}"
+    )]
+    NotClosed { iterations: usize, closure: f64, tolerance: f64 },
+}
+
+impl From<PeriodicError> for RunError {
+    fn from(e: PeriodicError) -> RunError {
+        match e {
+            PeriodicError::Run(e) => e,
+            other => RunError::Model(other.to_string()),
+        }
+    }
+}
+
+/// A model whose coordinates may be chosen anew during a period (the constraint
+/// elimination); the default keeps them.
+pub trait PeriodicModel: Dynamics {
+    /// Before a step from t (or, with `force`, now): a change of coordinates to carry the
+    /// states over, if the model makes one.
+    fn rechoose(&mut self, _t: f64, _force: bool) -> Result<Option<CoordinateChange>, RunError> {
+        Ok(None)
+    }
+    /// Which coordinates are in use (for a model that chooses them).
+    fn coordinates(&self) -> Vec<usize> {
+        Vec::new()
+    }
+}
+
+impl PeriodicModel for System {
+    fn rechoose(&mut self, t: f64, force: bool) -> Result<Option<CoordinateChange>, RunError> {
+        System::rechoose(self, t, force)
+    }
+    fn coordinates(&self) -> Vec<usize> {
+        self.reduction.as_ref().map_or(Vec::new(), |r| r.independent.clone())
+    }
+}
+
+/// Records the model's evaluations of a period (within a memory budget) so that the sampled
+/// revolution of shooting, which evaluates the model at the same instants, replays them
+/// instead of assembling again: the matrices are bitwise those the model would give.
+struct Recording<'a, M> {
+    model: &'a mut M,
+    log: Vec<(u64, crate::integrators::LinearSystem)>,
+    keep: bool,
+}
+
+impl<M: PeriodicModel> Dynamics for Recording<'_, M> {
+    fn dofs(&self) -> usize {
+        self.model.dofs()
+    }
+    fn evaluate(&mut self, t: f64, sys: &mut crate::integrators::LinearSystem) -> Result<(), IntegratorError> {
+        self.model.evaluate(t, sys)?;
+        if self.keep {
+            self.log.push((t.to_bits(), sys.clone()));
+        }
+        Ok(())
+    }
+}
+
+impl<M: PeriodicModel> PeriodicModel for Recording<'_, M> {
+    fn rechoose(&mut self, t: f64, force: bool) -> Result<Option<CoordinateChange>, RunError> {
+        let change = self.model.rechoose(t, force)?;
+        // New coordinates, new matrices: what was recorded before no longer replays.
+        if change.is_some() {
+            self.keep = false;
+            self.log.clear();
+        }
+        Ok(change)
+    }
+    fn coordinates(&self) -> Vec<usize> {
+        self.model.coordinates()
+    }
+}
+
+/// Replays a [`Recording`] in order while the instants agree bit for bit, then evaluates.
+struct Replay<'a> {
+    sys: &'a mut System,
+    log: &'a [(u64, crate::integrators::LinearSystem)],
+    next: usize,
+}
+
+impl Dynamics for Replay<'_> {
+    fn dofs(&self) -> usize {
+        self.sys.dofs()
+    }
+    fn evaluate(&mut self, t: f64, sys: &mut crate::integrators::LinearSystem) -> Result<(), IntegratorError> {
+        match self.log.get(self.next) {
+            Some((bits, recorded)) if *bits == t.to_bits() => {
+                self.next += 1;
+                sys.mass.copy_from(&recorded.mass);
+                sys.damping.copy_from(&recorded.damping);
+                sys.stiffness.copy_from(&recorded.stiffness);
+                sys.force.copy_from(&recorded.force);
+                Ok(())
+            }
+            _ => {
+                self.log = &[];
+                self.sys.evaluate(t, sys)
+            }
+        }
+    }
+}
+
+/// The most memory shooting spends on recorded evaluations (the bundled scene needs 2 MB;
+/// beyond this the sampled revolution assembles again).
+pub const REPLAY_BUDGET_BYTES: usize = 64 << 20;
+
+/// The parameters of the scene's integrator as a member of the generalized-α family
+/// (`None`: the adaptive Runge–Kutta pair, which is not).
+pub fn scheme(spec: &IntegratorSpec) -> Option<AlphaParameters> {
+    match spec.method.as_str() {
+        "newmark" => Some(AlphaParameters::average_acceleration()),
+        "generalized-alpha" => Some(AlphaParameters::chung_hulbert(spec.rho_infinity)),
+        _ => None,
+    }
+}
+
+/// Whether the scheme's acceleration is a state of its own (generalized-α) or follows from
+/// x and v (Newmark, which balances the equation of motion at the end of each step).
+fn carries_acceleration(p: AlphaParameters) -> bool {
+    p.alpha_m != 0.0 || p.alpha_f != 0.0
+}
+
+/// One period of an integrator: the monodromy matrix and, from a given start, the end state.
+#[derive(Clone, Debug)]
+pub struct PeriodMap {
+    /// Φ, m × m with m = 2n (x, v) or 3n (x, v, a).
+    pub phi: DMatrix<f64>,
+    /// z(T) from the start given to [`period_map`], forced.
+    pub end: Option<DVector<f64>>,
+    /// Unknowns n of the model.
+    pub n: usize,
+    pub steps: usize,
+}
+
+/// Advances the homogeneous responses of every state direction (and, from `from`, the
+/// forced response) over one period of `steps` steps of the scheme `params`.
+pub fn period_map<M: PeriodicModel>(
+    model: &mut M,
+    params: AlphaParameters,
+    period: f64,
+    steps: usize,
+    from: Option<&DVector<f64>>,
+) -> Result<PeriodMap, PeriodicError> {
+    let n = model.dofs();
+    let full = carries_acceleration(params);
+    let m = if full { 3 * n } else { 2 * n };
+    let forced = from.is_some() as usize;
+    let mut block = Block::zeros(n, forced + m, forced);
+    if let Some(z) = from {
+        assert_eq!(z.len(), m, "start state of the wrong length");
+        set_column(&mut block, 0, z, full);
+    }
+    for i in 0..m {
+        let mut e = DVector::zeros(m);
+        e[i] = 1.0;
+        set_column(&mut block, forced + i, &e, full);
+    }
+    let dt = period / steps as f64;
+    let fail = |t: f64| {
+        move |source: IntegratorError| PeriodicError::Integration {
+            crank_deg: 360.0 * t / period,
+            source,
+        }
+    };
+    let start_coordinates = model.coordinates();
+    let mut integ = GeneralizedAlpha::named(n, params, "periodic");
+    // The run's `start`: consistent accelerations; the algorithmic ones of a start state
+    // are its own.
+    let a0 = block.a.clone();
+    integ.start_block(model, 0.0, &mut block).map_err(fail(0.0))?;
+    if full {
+        block.a = a0;
+    }
+    for step in 0..steps {
+        let t = step as f64 * dt;
+        if let Some(change) = model.rechoose(t, false)? {
+            change.carry(&mut block.x, &mut block.v, &mut block.a);
+            integ.start_block(model, t, &mut block).map_err(fail(t))?;
+        }
+        integ.advance_block(model, t, dt, &mut block).map_err(fail(t))?;
+    }
+    restore_coordinates(model, &start_coordinates, period, &mut block)?;
+    let column = |j: usize| {
+        let mut z = DVector::zeros(m);
+        z.rows_mut(0, n).copy_from(&block.x.column(j));
+        z.rows_mut(n, n).copy_from(&block.v.column(j));
+        if full {
+            z.rows_mut(2 * n, n).copy_from(&block.a.column(j));
+        }
+        z
+    };
+    let mut phi = DMatrix::zeros(m, m);
+    for i in 0..m {
+        phi.set_column(i, &column(forced + i));
+    }
+    Ok(PeriodMap {
+        phi,
+        end: from.map(|_| column(0)),
+        n,
+        steps,
+    })
+}
+
+fn set_column(block: &mut Block, j: usize, z: &DVector<f64>, full: bool) {
+    let n = block.x.nrows();
+    block.x.set_column(j, &z.rows(0, n));
+    block.v.set_column(j, &z.rows(n, n));
+    if full {
+        block.a.set_column(j, &z.rows(2 * n, n));
+    }
+}
+
+/// At the end of a period: back to the coordinates of its start.
+fn restore_coordinates<M: PeriodicModel>(model: &mut M, start: &[usize], period: f64, block: &mut Block) -> Result<(), PeriodicError> {
+    if model.coordinates() == start {
+        return Ok(());
+    }
+    if let Some(change) = model.rechoose(period, true)? {
+        change.carry(&mut block.x, &mut block.v, &mut block.a);
+    }
+    if model.coordinates() != start {
+        return Err(RunError::Model("the constraint elimination chose other coordinates at the end of the revolution than at its start".into()).into());
+    }
+    Ok(())
+}
+
+/// The Floquet multipliers of a period map and what they say.
+#[derive(Clone, Debug)]
+pub struct Floquet {
+    pub multipliers: Vec<Complex<f64>>,
+    pub spectral_radius: f64,
+    /// Multipliers with |μ| > 1 + [`UNSTABLE_MARGIN`].
+    pub unstable: usize,
+    /// The multiplier nearest 1 and its distance |1 − μ|.
+    pub nearest_to_one: (Complex<f64>, f64),
+    /// The dominant multiplier (largest |μ|) and its mode.
+    pub dominant: Option<Mode>,
+}
+
+/// A multiplier's mode: the link that moves most and the natural mode it is nearest.
+#[derive(Clone, Debug)]
+pub struct Mode {
+    pub multiplier: Complex<f64>,
+    /// The link with the largest bending deflection (relative to its length) in the
+    /// multiplier's eigenvector.
+    pub link: &'static str,
+    /// The natural mode at crank angle 0 (1 = lowest) with the largest M-weighted share of
+    /// the eigenvector, and its frequency at the scene's speed (frame-rate terms aside), Hz.
+    pub natural_mode: usize,
+    pub natural_hz: f64,
+}
+
+impl Mode {
+    pub fn describe(&self) -> String {
+        format!(
+            "multiplier {:.6} {:+.6}i (|mu| = {:.6}): mostly the {} link, natural mode {} ({:.2} Hz)",
+            self.multiplier.re,
+            self.multiplier.im,
+            self.multiplier.norm(),
+            self.link,
+            self.natural_mode,
+            self.natural_hz
+        )
+    }
+}
+
+/// The multipliers of `map` (a map of `sys`), the spectral radius and the modes.
+pub fn floquet(map: &PeriodMap, sys: &mut System) -> Result<Floquet, PeriodicError> {
+    let multipliers: Vec<Complex<f64>> = map.phi.complex_eigenvalues().iter().copied().collect();
+    let spectral_radius = multipliers.iter().map(|m| m.norm()).fold(0.0, f64::max);
+    let unstable = multipliers.iter().filter(|m| m.norm() > 1.0 + UNSTABLE_MARGIN).count();
+    let one = Complex::new(1.0, 0.0);
+    let nearest_to_one = multipliers
+        .iter()
+        .map(|&m| (m, (one - m).norm()))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap_or((one, f64::INFINITY));
+    let dominant = match multipliers.iter().copied().max_by(|a, b| a.norm().total_cmp(&b.norm())) {
+        Some(m) => Some(mode_of(map, sys, m)?),
+        None => None,
+    };
+    Ok(Floquet {
+        multipliers,
+        spectral_radius,
+        unstable,
+        nearest_to_one,
+        dominant,
+    })
+}
+
+/// The eigenvector of Φ for μ by inverse iteration (complex), then its link and natural mode.
+fn mode_of(map: &PeriodMap, sys: &mut System, mu: Complex<f64>) -> Result<Mode, PeriodicError> {
+    let m = map.phi.nrows();
+    let n = map.n;
+    // Shifted off μ by a relative 1e-10 so that the solve stays regular; a few iterations
+    // converge at the ratio |μ − shift| / |μ' − shift| to the nearest other multiplier.
+    let shift = mu * Complex::new(1.0 + 1e-10, 1e-10);
+    let a = DMatrix::from_fn(m, m, |i, j| {
+        Complex::new(map.phi[(i, j)], 0.0) - if i == j { shift } else { Complex::new(0.0, 0.0) }
+    });
+    let lu = a.lu();
+    let mut z = DVector::from_fn(m, |i, _| Complex::new(1.0 + 0.1 * i as f64, 0.0));
+    for _ in 0..4 {
+        if let Some(next) = lu.solve(&z) {
+            let norm = next.norm();
+            if norm.is_finite() && norm > 0.0 {
+                z = next / Complex::new(norm, 0.0);
+            }
+        }
+    }
+    let x_re = DVector::from_fn(n, |i, _| z[i].re);
+    let x_im = DVector::from_fn(n, |i, _| z[i].im);
+    let (re, im) = (sys.expand(&x_re), sys.expand(&x_im));
+    let (_, states) = sys.states(0.0).map_err(RunError::from)?;
+    let model = &sys.model;
+    let mut link = (model.links.first().map_or("", |l| l.name), -1.0);
+    for (j, l) in model.links.iter().enumerate() {
+        let mut size = 0.0f64;
+        for el in &model.elements[l.elements.clone()] {
+            for f in [0.25, 0.5, 0.75] {
+                let xi = el.start + f * el.length;
+                let w = model
+                    .deflection(j, xi, &states, re.as_slice())
+                    .hypot(model.deflection(j, xi, &states, im.as_slice()));
+                size = size.max(w / l.length);
+            }
+        }
+        if size > link.1 {
+            link = (l.name, size);
+        }
+    }
+    // Natural modes at crank angle 0 in the links' own turning axes (as `check_stiffness`).
+    let terms = sys.terms;
+    sys.terms.frame_rate_terms = false;
+    let mut ls = crate::integrators::LinearSystem::zeros(n);
+    let evaluated = sys.evaluate(0.0, &mut ls);
+    sys.terms = terms;
+    evaluated.map_err(|e| RunError::Model(e.to_string()))?;
+    let (mut natural_mode, mut natural_hz) = (0, f64::NAN);
+    if let Ok(eig) = crate::modes::generalized_eigen(&ls.stiffness, &ls.mass) {
+        let hz = eig.frequencies_hz();
+        let mx_re = &ls.mass * &x_re;
+        let mx_im = &ls.mass * &x_im;
+        let mut best = -1.0;
+        for k in 0..eig.vectors.ncols() {
+            let phi = eig.vectors.column(k);
+            let share = phi.dot(&mx_re).hypot(phi.dot(&mx_im));
+            if share > best {
+                (best, natural_mode, natural_hz) = (share, k + 1, hz[k]);
+            }
+        }
+    }
+    Ok(Mode {
+        multiplier: mu,
+        link: link.0,
+        natural_mode,
+        natural_hz,
+    })
+}
+
+/// The Floquet analysis of a scene's own model at its own speed: the period map of its
+/// integrator (Newmark's average acceleration at the scene's step for the Runge–Kutta pair).
+pub fn floquet_of_scene(scene: &Scene, sys: &mut System) -> Result<(Floquet, &'static str), PeriodicError> {
+    let (params, name) = match scheme(&scene.integrator) {
+        Some(p) => (p, "the scene's integrator"),
+        None => (AlphaParameters::average_acceleration(), "Newmark average acceleration at the scene's step"),
+    };
+    // A spin-up is analysed at its final, constant speed.
+    let drive = sys.drive;
+    sys.drive = AnyDrive::ConstantSpeed(drive.steady());
+    let (period, steps) = period_and_steps(scene, sys);
+    let analysed = sys
+        .rechoose(0.0, true)
+        .map_err(PeriodicError::from)
+        .and_then(|_| period_map(sys, params, period, steps, None))
+        .and_then(|map| floquet(&map, sys));
+    sys.drive = drive;
+    Ok((analysed?, name))
+}
+
+fn period_and_steps(scene: &Scene, sys: &System) -> (f64, usize) {
+    let steps = (360.0 / scene.integrator.step_deg).round().max(1.0) as usize;
+    (TAU / sys.drive.speed().abs(), steps)
+}
+
+/// What shooting found, besides the run's samples.
+#[derive(Clone, Debug)]
+pub struct ShootingReport {
+    pub iterations: usize,
+    /// ‖z(T) − z₀‖ / ‖z₀‖ of the sampled revolution, per Newton iteration.
+    pub closures: Vec<f64>,
+    /// Estimated κ₁(I − Φ), as assembled and equilibrated.
+    pub condition: (f64, f64),
+    pub smallest_singular_value: f64,
+    pub floquet: Floquet,
+    pub warnings: Vec<String>,
+}
+
+/// The `periodic` entry of `summary.json`.
+pub fn summary(method: SteadyStateMethod, shooting: Option<&ShootingReport>, floquet: &Floquet, floquet_integrator: &str) -> serde_json::Value {
+    let c = |z: Complex<f64>| serde_json::json!({"re": z.re, "im": z.im, "modulus": z.norm()});
+    let dominant = floquet.dominant.as_ref().map(|d| {
+        serde_json::json!({
+            "multiplier": c(d.multiplier),
+            "link": d.link,
+            "natural_mode": d.natural_mode,
+            "natural_mode_hz": d.natural_hz,
+        })
+    });
+    let mut v = serde_json::json!({
+        "steady_state": match method { SteadyStateMethod::Shooting => "shooting", SteadyStateMethod::Integrate => "integrate" },
+        "floquet": {
+            "integrator": floquet_integrator,
+            "spectral_radius": floquet.spectral_radius,
+            "unstable_multipliers": floquet.unstable,
+            "multipliers": floquet.multipliers.len(),
+            "dominant": dominant,
+            "nearest_to_one": c(floquet.nearest_to_one.0),
+            "distance_to_one": floquet.nearest_to_one.1,
+        },
+    });
+    if let Some(s) = shooting {
+        v["shooting"] = serde_json::json!({
+            "newton_iterations": s.iterations,
+            "closure": s.closures.last(),
+            "closures": s.closures,
+            "closure_target": CLOSURE_TARGET,
+            "condition_number_i_minus_phi": s.condition.0,
+            "condition_number_i_minus_phi_equilibrated": s.condition.1,
+            "smallest_singular_value_i_minus_phi": s.smallest_singular_value,
+        });
+    }
+    v
+}
+
+/// Warnings from the multipliers: instability and near resonance.
+pub fn floquet_warnings(floquet: &Floquet, rpm: f64) -> Vec<String> {
+    let mut w = Vec::new();
+    let mode = floquet.dominant.as_ref().map_or(String::new(), |d| format!(" ({})", d.describe()));
+    if floquet.unstable > 0 {
+        w.push(format!(
+            "the periodic motion is unstable at {rpm:.3} rpm: Floquet spectral radius {:.6} > 1, {} unstable multiplier(s){mode}: \
+             a parametric instability grows from any disturbance",
+            floquet.spectral_radius, floquet.unstable
+        ));
+    }
+    if floquet.nearest_to_one.1 < NEAR_RESONANCE {
+        let z = floquet.nearest_to_one.0;
+        w.push(format!(
+            "near resonance at {rpm:.3} rpm: a Floquet multiplier ({:.6} {:+.6}i) is {:.2e} from 1, so the periodic \
+             response amplifies the forcing by about {:.1e}",
+            z.re,
+            z.im,
+            floquet.nearest_to_one.1,
+            1.0 / floquet.nearest_to_one.1
+        ));
+    }
+    w
+}
+
+fn relative(a: &DVector<f64>, b: &DVector<f64>, n: usize, full: bool) -> f64 {
+    // x, v (and a) are compared each against its own size: they have different units.
+    let parts = if full { 3 } else { 2 };
+    (0..parts)
+        .map(|k| {
+            let (pa, pb) = (a.rows(k * n, n), b.rows(k * n, n));
+            let scale = pb.norm().max(pa.norm());
+            if scale == 0.0 {
+                0.0
+            } else {
+                (pa - pb).norm() / scale
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The periodic steady state by shooting, sampled at every step of one revolution of the
+/// run's own integrator from the periodic state.
+pub fn shoot(
+    scene: &Scene,
+    sys: &mut System,
+    integrator: &mut dyn Integrator,
+    mut progress: impl FnMut(usize, f64),
+) -> Result<(RunResult, ShootingReport), PeriodicError> {
+    let params = scheme(&scene.integrator).ok_or(PeriodicError::Adaptive)?;
+    if scene.drive.profile != DriveProfile::Constant {
+        return Err(PeriodicError::NotPeriodic);
+    }
+    let full = carries_acceleration(params);
+    let (period, steps) = period_and_steps(scene, sys);
+    let dt = period / steps as f64;
+    let n = sys.dofs();
+    let m = if full { 3 * n } else { 2 * n };
+    let rpm = sys.drive.speed().abs() * 30.0 / PI;
+    sys.rechoose(0.0, true)?;
+    let start_coordinates = PeriodicModel::coordinates(sys);
+    let mut z = DVector::zeros(m);
+    let mut closures = Vec::new();
+    let mut stats = StepStats::default();
+    let bytes = 8 * (steps + 2) * (3 * n * n + n);
+    for iteration in 1..=MAX_NEWTON_ITERATIONS {
+        let mut recording = Recording {
+            model: &mut *sys,
+            log: Vec::new(),
+            keep: bytes <= REPLAY_BUDGET_BYTES,
+        };
+        let map = period_map(&mut recording, params, period, steps, Some(&z))?;
+        let log = std::mem::take(&mut recording.log);
+        stats.accepted += steps;
+        let residual = map.end.as_ref().expect("forced") - &z;
+        let i_minus_phi = DMatrix::identity(m, m) - &map.phi;
+        let mut lu = Lu::equilibrated(m);
+        let floquet = floquet(&map, sys)?;
+        if lu.factor(&i_minus_phi).is_err() {
+            let near = floquet.nearest_to_one.0;
+            let mode = floquet.dominant.as_ref().map_or(String::new(), |_| {
+                mode_of(&map, sys, near).map_or(String::new(), |d| format!(": {}", d.describe()))
+            });
+            return Err(PeriodicError::Resonance {
+                rpm,
+                re: near.re,
+                im: near.im,
+                mode,
+            });
+        }
+        let condition = (1.0 / lu.rcond(), 1.0 / lu.rcond_equilibrated());
+        let smallest_singular_value = i_minus_phi.singular_values().min();
+        let mut delta = residual;
+        lu.solve_in_place(&mut delta);
+        z += delta;
+        // The revolution that samples the outputs, with the run's integrator.
+        let mut replay = Replay {
+            sys: &mut *sys,
+            log: &log,
+            next: 0,
+        };
+        let (samples, end, condition_report, s) = sample_revolution(&mut replay, integrator, &z, full, dt, steps, &start_coordinates)?;
+        stats.accepted += s.accepted;
+        stats.rejected += s.rejected;
+        let closure = relative(&end, &z, n, full);
+        closures.push(closure);
+        progress(2 * iteration, closure);
+        if closure <= CLOSURE_TARGET || iteration == MAX_NEWTON_ITERATIONS {
+            if closure > scene.run.steady_tolerance {
+                return Err(PeriodicError::NotClosed {
+                    iterations: iteration,
+                    closure,
+                    tolerance: scene.run.steady_tolerance,
+                });
+            }
+            let mut warnings = floquet_warnings(&floquet, rpm);
+            if closure > CLOSURE_TARGET {
+                warnings.push(format!(
+                    "shooting closes to {closure:.2e} only (target {CLOSURE_TARGET:.0e}, steady tolerance {:.0e})",
+                    scene.run.steady_tolerance
+                ));
+            }
+            let report = ShootingReport {
+                iterations: iteration,
+                closures: closures.clone(),
+                condition,
+                smallest_singular_value,
+                floquet,
+                warnings,
+            };
+            let result = RunResult {
+                samples,
+                revolutions: 2 * iteration,
+                steady_after: 2 * iteration,
+                drift: 0.0,
+                changes: closures,
+                condition: condition_report,
+                steps: stats.accepted,
+                rejected_steps: stats.rejected,
+                steady_change: closure,
+                repivots: sys.repivots,
+                reduced_dofs: n,
+                full_dofs: sys.model.dofs,
+                periodic: None,
+            };
+            return Ok((result, report));
+        }
+    }
+    unreachable!("the loop returns at its last iteration")
+}
+
+type Revolution = (Vec<crate::simulate::Sample>, DVector<f64>, Option<ConditionReport>, StepStats);
+
+/// One revolution of `integrator` from the state z at t = 0, sampled as the run samples:
+/// the samples, the end state (in the coordinates of t = 0), the condition numbers.
+fn sample_revolution(
+    replay: &mut Replay,
+    integrator: &mut dyn Integrator,
+    z: &DVector<f64>,
+    full: bool,
+    dt: f64,
+    steps: usize,
+    start_coordinates: &[usize],
+) -> Result<Revolution, PeriodicError> {
+    let n = replay.dofs();
+    let period = dt * steps as f64;
+    let fail = |t: f64| {
+        move |source: IntegratorError| PeriodicError::Integration {
+            crank_deg: 360.0 * t / period,
+            source,
+        }
+    };
+    let mut state = State::new(0.0, z.rows(0, n).into(), z.rows(n, n).into());
+    integrator.start(replay, &mut state).map_err(fail(0.0))?;
+    if full {
+        state.a = z.rows(2 * n, n).into();
+    }
+    let mut samples = Vec::with_capacity(steps);
+    let mut stats = StepStats::default();
+    let mut condition = None;
+    let stride = steps.div_ceil(72);
+    for step in 0..steps {
+        samples.push(crate::simulate::sample(replay.sys, &state)?);
+        if replay.sys.prepare_step(state.t, &mut state)? {
+            replay.log = &[];
+            integrator.start(replay, &mut state).map_err(fail(state.t))?;
+        }
+        let s = integrator.advance(replay, &mut state, dt).map_err(fail(state.t))?;
+        state.t = (step + 1) as f64 * dt;
+        stats.accepted += s.accepted;
+        stats.rejected += s.rejected;
+        if step % stride == 0 {
+            if let Some(c) = integrator.condition_numbers() {
+                ConditionReport::add(
+                    &mut condition,
+                    c,
+                    crate::kinematics::Drive::crank(&replay.sys.drive, state.t).angle.to_degrees().rem_euclid(360.0),
+                );
+            }
+        }
+    }
+    let sys = &mut *replay.sys;
+    if PeriodicModel::coordinates(sys) != start_coordinates {
+        if let Some(change) = sys.rechoose(period, true)? {
+            let col = |v: &DVector<f64>| DMatrix::from_column_slice(v.len(), 1, v.as_slice());
+            let (mut x, mut v, mut a) = (col(&state.x), col(&state.v), col(&state.a));
+            change.carry(&mut x, &mut v, &mut a);
+            (state.x, state.v, state.a) = (x.column(0).into(), v.column(0).into(), a.column(0).into());
+        }
+    }
+    let m = if full { 3 * n } else { 2 * n };
+    let mut end = DVector::zeros(m);
+    end.rows_mut(0, n).copy_from(&state.x);
+    end.rows_mut(n, n).copy_from(&state.v);
+    if full {
+        end.rows_mut(2 * n, n).copy_from(&state.a);
+    }
+    Ok((samples, end, condition, stats))
+}
+
+/// The largest number of independent DOFs for which shooting is the default: measured on
+/// the bundled scene (README, "The periodic steady state"), shooting's cost per revolution
+/// grows as n³ against the run's n³/3 + assembly, and it stops paying at about this size.
+pub const AUTO_SHOOTING_MAX_DOFS: usize = 24;
+
+/// The method of a scene: as it says, or shooting where it is faster (an implicit
+/// integrator, a constant-speed drive and at most [`AUTO_SHOOTING_MAX_DOFS`] independent
+/// DOFs).
+pub fn resolve(scene: &Scene, independent_dofs: usize) -> SteadyStateMethod {
+    match scene.run.steady_state {
+        Some(m) => m,
+        None if scheme(&scene.integrator).is_some() && scene.drive.profile == DriveProfile::Constant && independent_dofs <= AUTO_SHOOTING_MAX_DOFS => {
+            SteadyStateMethod::Shooting
+        }
+        None => SteadyStateMethod::Integrate,
+    }
+}
+
+/// One speed of a stability map.
+#[derive(Clone, Debug)]
+pub struct StabilityRow {
+    pub rpm: f64,
+    pub floquet: Floquet,
+}
+
+/// The Floquet analysis of `scene` at a constant crank speed of `rpm`.
+pub fn stability_at(scene: &Scene, rpm: f64) -> Result<StabilityRow, String> {
+    let mut s = scene.clone();
+    s.drive.speed = Quantity(rpm * PI / 30.0);
+    s.drive.profile = crate::scene::DriveProfile::Constant;
+    s.drive.ramp_time = None;
+    let mut sys = System::new(&s).map_err(|e| format!("at {rpm} rpm: {e}"))?;
+    let (floquet, _) = floquet_of_scene(&s, &mut sys).map_err(|e| format!("at {rpm} rpm: {e}"))?;
+    Ok(StabilityRow { rpm, floquet })
+}
+
+/// Parses `FROM:TO:N` (rpm): N ≥ 2 speeds evenly from FROM to TO, 0 < FROM < TO.
+pub fn parse_rpm_range(text: &str) -> Result<Vec<f64>, String> {
+    let bad = || format!("--rpm {text}: expected FROM:TO:N with 0 < FROM < TO and N >= 2 (e.g. 50:600:111)");
+    let parts: Vec<&str> = text.split(':').collect();
+    let [from, to, count] = parts[..] else { return Err(bad()) };
+    let (from, to): (f64, f64) = (from.trim().parse().map_err(|_| bad())?, to.trim().parse().map_err(|_| bad())?);
+    let count: usize = count.trim().parse().map_err(|_| bad())?;
+    if !(from.is_finite() && to.is_finite() && from > 0.0 && to > from && (2..=100_000).contains(&count)) {
+        return Err(bad());
+    }
+    Ok((0..count).map(|i| from + (to - from) * i as f64 / (count - 1) as f64).collect())
+}
+
+/// The stability map over `rpms`, in parallel (`threads`, default one per core).
+pub fn stability(scene: &Scene, rpms: &[f64], threads: Option<usize>, progress: &indicatif::ProgressBar) -> Result<Vec<StabilityRow>, String> {
+    use rayon::prelude::*;
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        pool = pool.num_threads(t.max(1));
+    }
+    let pool = pool.build().map_err(|e| e.to_string())?;
+    progress.set_length(rpms.len() as u64);
+    pool.install(|| {
+        rpms.par_iter()
+            .map(|&rpm| {
+                let row = stability_at(scene, rpm);
+                progress.inc(1);
+                row
+            })
+            .collect()
+    })
+}
+
+/// `stability.csv`.
+pub fn stability_csv(rows: &[StabilityRow]) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::from(
+        "rpm,spectral_radius,unstable_multipliers,dominant_re,dominant_im,dominant_link,dominant_natural_mode,dominant_natural_hz,distance_to_one\n",
+    );
+    for r in rows {
+        let f = &r.floquet;
+        // An unknown value is left empty, never written as NaN.
+        let num = |v: f64| if v.is_finite() { v.to_string() } else { String::new() };
+        let (re, im, link, mode, hz) = f
+            .dominant
+            .as_ref()
+            .map_or((String::new(), String::new(), "", String::new(), String::new()), |d| {
+                (
+                    num(d.multiplier.re),
+                    num(d.multiplier.im),
+                    d.link,
+                    d.natural_mode.to_string(),
+                    num(d.natural_hz),
+                )
+            });
+        let _ = writeln!(
+            out,
+            "{},{},{},{re},{im},{link},{mode},{hz},{}",
+            r.rpm,
+            num(f.spectral_radius),
+            f.unstable,
+            num(f.nearest_to_one.1)
+        );
+    }
+    out
+}
+
+/// `stability.svg`: the spectral radius against speed, the unstable speeds shaded.
+pub fn stability_svg(rows: &[StabilityRow], title: &str) -> String {
+    use crate::chart::{Chart, Series, Stroke};
+    let (from, to) = (rows.first().map_or(0.0, |r| r.rpm), rows.last().map_or(1.0, |r| r.rpm));
+    let radii: Vec<f64> = rows.iter().map(|r| r.floquet.spectral_radius).collect();
+    let (lo, hi) = radii.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+    let chart = Chart {
+        title: format!("{title} (shaded: parametric instability)"),
+        x_label: "crank speed (rpm)".into(),
+        y_label: "Floquet spectral radius".into(),
+        log_x: false,
+        log_y: hi > 100.0 * lo.max(f64::MIN_POSITIVE),
+        x_range: Some((from, to)),
+        series: vec![
+            Series {
+                name: "spectral radius".into(),
+                points: rows.iter().map(|r| (r.rpm, r.floquet.spectral_radius)).collect(),
+                stroke: Stroke::Solid,
+                color: 0,
+            },
+            Series {
+                name: "stability limit 1".into(),
+                points: vec![(from, 1.0), (to, 1.0)],
+                stroke: Stroke::Dashed,
+                color: 1,
+            },
+        ],
+    };
+    let svg = chart.svg();
+    // The chart module draws no bands: shade under its plot frame (the first rect with
+    // fill="none"), whose x range is fixed to [from, to] above.
+    let frame = svg
+        .match_indices("<rect ")
+        .map(|(i, _)| i)
+        .find(|&i| svg[i..].split('>').next().is_some_and(|t| t.contains("fill=\"none\"")));
+    let Some(frame_at) = frame else {
+        return svg;
+    };
+    let tag = svg[frame_at..].split('>').next().unwrap_or("");
+    let attr = |name: &str| -> Option<f64> {
+        let start = tag.find(&format!(" {name}=\""))? + name.len() + 3;
+        tag[start..].split('"').next()?.parse().ok()
+    };
+    let (Some(fx), Some(fy), Some(fw), Some(fh)) = (attr("x"), attr("y"), attr("width"), attr("height")) else {
+        return svg;
+    };
+    let px = |rpm: f64| fx + fw * (rpm - from) / (to - from);
+    let mut bands = String::new();
+    let mut i = 0;
+    while i < rows.len() {
+        if rows[i].floquet.unstable == 0 {
+            i += 1;
+            continue;
+        }
+        let mut j = i;
+        while j + 1 < rows.len() && rows[j + 1].floquet.unstable > 0 {
+            j += 1;
+        }
+        // From midway to the stable neighbours (the boundary lies between them).
+        let left = if i == 0 { from } else { 0.5 * (rows[i - 1].rpm + rows[i].rpm) };
+        let right = if j + 1 == rows.len() { to } else { 0.5 * (rows[j].rpm + rows[j + 1].rpm) };
+        bands.push_str(&format!(
+            "<rect x=\"{:.1}\" y=\"{fy:.1}\" width=\"{:.1}\" height=\"{fh:.1}\" fill=\"#f6c9c4\"/>\n",
+            px(left),
+            (px(right) - px(left)).max(1.0)
+        ));
+        i = j + 1;
+    }
+    format!("{}{bands}{}", &svg[..frame_at], &svg[frame_at..])
+}
+
+/// Writes `stability.csv` and `stability.svg` into `dir`, atomically.
+pub fn write_stability(dir: &std::path::Path, rows: &[StabilityRow], title: &str) -> Result<(), String> {
+    let out = crate::outputs::AtomicDir::new(dir)?;
+    out.write("stability.csv", stability_csv(rows).as_bytes())?;
+    out.write("stability.svg", stability_svg(rows, title).as_bytes())?;
+    out.commit()
+}

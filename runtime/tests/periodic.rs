@@ -1,0 +1,262 @@
+//! The periodic steady state by shooting and the Floquet multipliers (issue 13), against
+//! known results: the instability tongues of the Mathieu equation, the Southwell transition
+//! of a spinning cantilever, and the integrated steady state of every bundled scene.
+
+use std::f64::consts::{PI, TAU};
+
+use ked_runtime::integrators::{AlphaParameters, Dynamics, IntegratorError, LinearSystem};
+use ked_runtime::outputs::strain_peaks;
+use ked_runtime::periodic::{self, PeriodicModel, UNSTABLE_MARGIN};
+use ked_runtime::scene::Scene;
+use ked_runtime::simulate::{run, RunResult, System};
+
+/// ẍ + (δ + ε cos t) x = 0, one DOF, period 2π.
+struct Mathieu {
+    delta: f64,
+    epsilon: f64,
+}
+
+impl Dynamics for Mathieu {
+    fn dofs(&self) -> usize {
+        1
+    }
+    fn evaluate(&mut self, t: f64, sys: &mut LinearSystem) -> Result<(), IntegratorError> {
+        sys.mass[(0, 0)] = 1.0;
+        sys.damping[(0, 0)] = 0.0;
+        sys.stiffness[(0, 0)] = self.delta + self.epsilon * t.cos();
+        sys.force[0] = 0.0;
+        Ok(())
+    }
+}
+
+impl PeriodicModel for Mathieu {}
+
+/// Steps per period: Newmark's period error shifts the boundaries by about δ(h)²/12 =
+/// 8e-9 at δ = 1, below every residual the tests compare (≥ 2e-6).
+const MATHIEU_STEPS: usize = 20_000;
+
+/// tr Φ of the Newmark map. Newmark keeps det Φ = 1 exactly for this equation (the step's
+/// determinant is (1 + h²k_n/4)/(1 + h²k_{n+1}/4), whose product over a period telescopes
+/// to 1), so the motion is unstable exactly where |tr Φ| > 2.
+fn trace(delta: f64, epsilon: f64) -> f64 {
+    let mut m = Mathieu { delta, epsilon };
+    let map = periodic::period_map(&mut m, AlphaParameters::average_acceleration(), TAU, MATHIEU_STEPS, None).unwrap();
+    assert_eq!(map.phi.shape(), (2, 2));
+    assert!((map.phi.determinant() - 1.0).abs() < 1e-10, "det Φ = {}", map.phi.determinant());
+    map.phi.trace()
+}
+
+/// The δ in [a, b] where |tr Φ| crosses 2, by bisection (a and b on opposite sides).
+fn boundary(epsilon: f64, mut a: f64, mut b: f64) -> f64 {
+    let unstable = |d: f64| trace(d, epsilon).abs() > 2.0;
+    let ua = unstable(a);
+    assert_ne!(ua, unstable(b), "[{a}, {b}] does not bracket a boundary at ε = {epsilon}");
+    for _ in 0..45 {
+        let m = 0.5 * (a + b);
+        if unstable(m) == ua {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// The first tongue, δ = ¼ ± ε/2 + O(ε²): the residual is below ε² and falls as ε² (observed
+/// order ≥ 1.8 from ε = 0.2 to 0.1); the second, δ = 1 − ε²/12 and 1 + 5ε²/12 + O(ε⁴): below
+/// ε⁴ and falling as ε⁴ (order ≥ 3.5 from ε = 0.4 to 0.2).
+#[test]
+fn mathieu_tongues_to_the_stated_order() {
+    let mut first = Vec::new();
+    for eps in [0.2, 0.1] {
+        let lower = boundary(eps, 0.25 - eps, 0.25);
+        let upper = boundary(eps, 0.25, 0.25 + eps);
+        let r = ((lower - (0.25 - eps / 2.0)).abs(), (upper - (0.25 + eps / 2.0)).abs());
+        println!("ε = {eps}: δ = {lower:.9}, {upper:.9}; residuals {:.3e}, {:.3e}", r.0, r.1);
+        assert!(r.0 < eps * eps && r.1 < eps * eps);
+        first.push(r);
+    }
+    let order = |a: f64, b: f64| (a / b).log2();
+    let (o1, o2) = (order(first[0].0, first[1].0), order(first[0].1, first[1].1));
+    println!("first tongue: observed orders {o1:.2}, {o2:.2}");
+    assert!(o1 > 1.8 && o2 > 1.8);
+    let mut second = Vec::new();
+    for eps in [0.4, 0.2] {
+        let e2 = eps * eps;
+        let lower = boundary(eps, 1.0 - e2 / 4.0, 1.0 + e2 / 6.0);
+        let upper = boundary(eps, 1.0 + e2 / 6.0, 1.0 + e2);
+        let r = ((lower - (1.0 - e2 / 12.0)).abs(), (upper - (1.0 + 5.0 * e2 / 12.0)).abs());
+        println!("ε = {eps}: δ = {lower:.9}, {upper:.9}; residuals {:.3e}, {:.3e}", r.0, r.1);
+        assert!(r.0 < e2 * e2 && r.1 < e2 * e2);
+        second.push(r);
+    }
+    let (o1, o2) = (order(second[0].0, second[1].0), order(second[0].1, second[1].1));
+    println!("second tongue: observed orders {o1:.2}, {o2:.2}");
+    assert!(o1 > 3.5 && o2 > 3.5);
+}
+
+fn scene_file(path: &str) -> Scene {
+    Scene::load(std::path::Path::new(&format!("{}/{path}", env!("CARGO_MANIFEST_DIR")))).unwrap()
+}
+
+/// The model's own first bending frequency at rest, rad/s.
+fn first_bending(scene: &Scene) -> f64 {
+    let mut still = scene.clone();
+    still.drive.speed.0 = 1e-9;
+    let mut sys = System::new(&still).unwrap();
+    sys.terms.frame_rate_terms = false;
+    let mut ls = LinearSystem::zeros(sys.dofs());
+    sys.evaluate(0.0, &mut ls).unwrap();
+    let eig = ked_runtime::modes::generalized_eigen(&ls.stiffness, &ls.mass).unwrap();
+    eig.values[0].sqrt()
+}
+
+/// Southwell: a cantilever spinning at a constant Ω without geometric stiffness has the first
+/// bending stiffness ω₁² − Ω², so it is stable below ω₁ and above it diverges at
+/// σ = √(Ω² − ω₁²): the dominant multiplier is e^{σT}. With the geometric stiffness of the
+/// centrifugal tension it is stable at every speed.
+#[test]
+fn southwell_transition_of_a_spinning_cantilever() {
+    let mut beam = scene_file("../tests/scenes/spin-up-beam.toml");
+    assert!(!beam.effects.geometric_stiffness);
+    // At the scene's 1° step Newmark's own map is unstable for the axial modes near 630 Hz
+    // (h·ω ≈ 66 with coefficients that turn with the link: measured ρ = 2.0 to 2.4 from 10 to
+    // 20 rpm); at 0.25° every multiplier is back on the unit circle (ρ − 1 ≤ 4e-9).
+    beam.integrator.step_deg = 0.25;
+    let omega1 = first_bending(&beam);
+    println!("first bending frequency {omega1:.6} rad/s");
+    for ratio in [0.5, 0.9, 0.99] {
+        let rpm = ratio * omega1 * 30.0 / PI;
+        let row = periodic::stability_at(&beam, rpm).unwrap();
+        println!("Ω/ω₁ = {ratio}: spectral radius {:.12}", row.floquet.spectral_radius);
+        assert_eq!(row.floquet.unstable, 0, "Ω/ω₁ = {ratio}: ρ = {}", row.floquet.spectral_radius);
+    }
+    for ratio in [1.01, 1.1, 1.5, 2.0] {
+        let omega = ratio * omega1;
+        let row = periodic::stability_at(&beam, omega * 30.0 / PI).unwrap();
+        let f = &row.floquet;
+        let sigma = f.spectral_radius.ln() / (TAU / omega);
+        let expected = (omega * omega - omega1 * omega1).sqrt();
+        let d = f.dominant.as_ref().unwrap();
+        println!(
+            "Ω/ω₁ = {ratio}: ρ = {:.6e}, growth rate {sigma:.6} against √(Ω² − ω₁²) = {expected:.6} ({:+.2e}); {} unstable, mode {} of the {} link",
+            f.spectral_radius,
+            sigma / expected - 1.0,
+            f.unstable,
+            d.natural_mode,
+            d.link
+        );
+        assert_eq!(f.unstable, 1, "one divergent mode");
+        // Measured 2e-5 to 2e-4 (the 8-element beam and its axial coupling; Newmark's own error
+        // in the exponent, (hσ)²/12, is below 2e-6 at 0.25°).
+        assert!((sigma / expected - 1.0).abs() < 1e-3);
+        assert!(
+            d.multiplier.im.abs() < 1e-9 * d.multiplier.norm() && d.multiplier.re > 1.0,
+            "a real multiplier: {}",
+            d.multiplier
+        );
+        assert_eq!(d.natural_mode, 1);
+    }
+    let mut stiffened = beam.clone();
+    stiffened.effects.geometric_stiffness = true;
+    for ratio in [0.5, 1.01, 1.5, 2.0, 4.0] {
+        let row = periodic::stability_at(&stiffened, ratio * omega1 * 30.0 / PI).unwrap();
+        println!("with geometric stiffness, Ω/ω₁ = {ratio}: spectral radius {:.12}", row.floquet.spectral_radius);
+        assert!(
+            row.floquet.spectral_radius <= 1.0 + UNSTABLE_MARGIN,
+            "Ω/ω₁ = {ratio}: ρ = {}",
+            row.floquet.spectral_radius
+        );
+    }
+}
+
+fn integrate(scene: &Scene) -> (System, RunResult) {
+    let mut sys = System::new(scene).unwrap();
+    let mut integ = ked_runtime::simulate::integrator(&scene.integrator, sys.dofs());
+    let r = run(scene, &mut sys, integ.as_mut(), |_, _| {}).unwrap();
+    (sys, r)
+}
+
+fn shoot(scene: &Scene) -> (System, RunResult, periodic::ShootingReport) {
+    let mut sys = System::new(scene).unwrap();
+    let mut integ = ked_runtime::simulate::integrator(&scene.integrator, sys.dofs());
+    let (r, report) = periodic::shoot(scene, &mut sys, integ.as_mut(), |_, _| {}).unwrap();
+    (sys, r, report)
+}
+
+/// Every bundled scene with a periodic steady state: shooting's peak strains equal the
+/// integrated steady state's within the steady tolerance (relative to the largest peak).
+#[test]
+fn shooting_peaks_equal_the_integrated_steady_state_on_every_bundled_scene() {
+    for name in [
+        "hossne-fourbar",
+        "hossne-fourbar-95rpm",
+        "hossne-fourbar-241rpm",
+        "hossne-fourbar-condensed",
+        "hossne-fourbar-flexible-crank",
+        "slider-crank",
+    ] {
+        let scene = scene_file(&format!("scenes/{name}.toml"));
+        let (si, ri) = integrate(&scene);
+        let (ss, rs, report) = shoot(&scene);
+        let (pi, ps) = (strain_peaks(&si, &ri), strain_peaks(&ss, &rs));
+        let scale = pi.iter().map(|p| p.1 .0.abs().max(p.1 .1.abs())).fold(0.0, f64::max);
+        let diff = pi
+            .iter()
+            .zip(&ps)
+            .map(|(a, b)| (a.1 .0 - b.1 .0).abs().max((a.1 .1 - b.1 .1).abs()))
+            .fold(0.0, f64::max);
+        println!(
+            "{name}: peaks differ by {:.2e} of the largest ({scale:.1} µε); integrate {} revolutions, shooting {} (closure {:.1e}, κ(I − Φ) {:.1e}, ρ {:.4}); repivots {} / {}",
+            diff / scale,
+            ri.revolutions,
+            rs.revolutions,
+            rs.steady_change,
+            report.condition.0,
+            report.floquet.spectral_radius,
+            ri.repivots,
+            rs.repivots
+        );
+        assert!(diff / scale < scene.run.steady_tolerance, "{name}: {:e}", diff / scale);
+        assert!(rs.steady_change <= periodic::CLOSURE_TARGET, "{name}: closure {:e}", rs.steady_change);
+        assert!(report.floquet.spectral_radius < 1.0);
+    }
+}
+
+/// The thesis' own undamped model (condensed axial DOFs, no frame-rate terms, no damping),
+/// with the rigid drive instead of its free one: integrating cannot reach a steady state,
+/// shooting gives the periodic solution in one solve and reports its stability. Measured:
+/// the periodic solution exists (the nearest multiplier is 0.09 from 1) but is unstable,
+/// ρ ≈ 1.9e4 a revolution, mostly the coupler: the response of the model without the
+/// frame-rate terms grows without bound, as integrating it shows.
+#[test]
+fn the_undamped_thesis_model_has_a_periodic_solution() {
+    let text = std::fs::read_to_string(format!("{}/scenes/hossne-fourbar-thesis.toml", env!("CARGO_MANIFEST_DIR")))
+        .unwrap()
+        .replace("mode = \"free\"", "mode = \"rigid\"")
+        .replace("method = \"runge-kutta\"", "method = \"newmark\"");
+    let scene = Scene::parse(&text, "thesis, rigid drive").unwrap();
+    assert!(scene.effects.damping_ratio.is_none() && scene.effects.rayleigh_alpha == 0.0 && scene.effects.rayleigh_beta == 0.0);
+    let mut sys = System::new(&scene).unwrap();
+    let mut integ = ked_runtime::simulate::integrator(&scene.integrator, sys.dofs());
+    let (r, report) = periodic::shoot(&scene, &mut sys, integ.as_mut(), |_, _| {}).unwrap();
+    let f = &report.floquet;
+    println!(
+        "undamped thesis model: closure {:.2e}, κ(I − Φ) {:.2e}, σ_min(I − Φ) {:.2e}, ρ = {:.6e}, nearest multiplier to 1 at {:.3e}; {:?}",
+        r.steady_change, report.condition.0, report.smallest_singular_value, f.spectral_radius, f.nearest_to_one.1, report.warnings
+    );
+    for (link, b, _) in strain_peaks(&sys, &r) {
+        println!("  {link}: {:+.1} / {:+.1} µε", b.0, b.1);
+        assert!(b.0.is_finite() && b.1.is_finite());
+    }
+    assert!(r.steady_change <= periodic::CLOSURE_TARGET, "closure {:e}", r.steady_change);
+    assert!(f.nearest_to_one.1 > periodic::NEAR_RESONANCE, "near resonance: {:?}", f.nearest_to_one);
+    assert!(f.unstable > 0 && f.spectral_radius > 1.0);
+    assert!(report.warnings.iter().any(|w| w.contains("unstable")), "{:?}", report.warnings);
+    // Integrating it grows instead of settling.
+    let mut integ = ked_runtime::simulate::integrator(&scene.integrator, sys.dofs());
+    let mut few = scene.clone();
+    few.run.max_revolutions = 5;
+    let mut sys = System::new(&few).unwrap();
+    assert!(run(&few, &mut sys, integ.as_mut(), |_, _| {}).is_err());
+}
