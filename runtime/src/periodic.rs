@@ -53,7 +53,8 @@ pub const MAX_NEWTON_ITERATIONS: usize = 4;
 /// A multiplier counts as unstable when |μ| > 1 + this. On an undamped model the multipliers
 /// of a stable motion lie on the unit circle up to the eigensolver's round-off (about
 /// ε‖Φ‖ for simple multipliers, √ε ≈ 1.5e-8 for the double multipliers at the edge of an
-/// instability region); 1e-6 stays above both.
+/// instability region) and the scheme's own deviation from a conservative map (measured:
+/// ρ − 1 ≤ 1e-8 on the undamped spinning cantilever); 1e-6 stays above all of them.
 pub const UNSTABLE_MARGIN: f64 = 1e-6;
 
 /// When the nearest multiplier is within this distance of 1, the periodic solution is
@@ -320,6 +321,8 @@ pub struct Floquet {
     pub nearest_to_one: (Complex<f64>, f64),
     /// The dominant multiplier (largest |μ|) and its mode.
     pub dominant: Option<Mode>,
+    /// The mode of the multiplier nearest 1, when it is within [`NEAR_RESONANCE`].
+    pub near_resonance: Option<Mode>,
 }
 
 /// A multiplier's mode: the link that moves most and the natural mode it is nearest.
@@ -364,12 +367,18 @@ pub fn floquet(map: &PeriodMap, sys: &mut System) -> Result<Floquet, PeriodicErr
         Some(m) => Some(mode_of(map, sys, m)?),
         None => None,
     };
+    let near_resonance = if nearest_to_one.1 < NEAR_RESONANCE {
+        Some(mode_of(map, sys, nearest_to_one.0)?)
+    } else {
+        None
+    };
     Ok(Floquet {
         multipliers,
         spectral_radius,
         unstable,
         nearest_to_one,
         dominant,
+        near_resonance,
     })
 }
 
@@ -427,11 +436,10 @@ fn mode_of(map: &PeriodMap, sys: &mut System, mu: Complex<f64>) -> Result<Mode, 
         let mx_re = &ls.mass * &x_re;
         let mx_im = &ls.mass * &x_im;
         let mut best = -1.0;
-        for k in 0..eig.vectors.ncols() {
-            let phi = eig.vectors.column(k);
+        for (k, (phi, &f)) in eig.vectors.column_iter().zip(&hz).enumerate() {
             let share = phi.dot(&mx_re).hypot(phi.dot(&mx_im));
             if share > best {
-                (best, natural_mode, natural_hz) = (share, k + 1, hz[k]);
+                (best, natural_mode, natural_hz) = (share, k + 1, f);
             }
         }
     }
@@ -502,6 +510,9 @@ pub fn summary(method: SteadyStateMethod, shooting: Option<&ShootingReport>, flo
             "dominant": dominant,
             "nearest_to_one": c(floquet.nearest_to_one.0),
             "distance_to_one": floquet.nearest_to_one.1,
+            "near_resonance_mode": floquet.near_resonance.as_ref().map(|d| serde_json::json!({
+                "link": d.link, "natural_mode": d.natural_mode, "natural_mode_hz": d.natural_hz,
+            })),
         },
     });
     if let Some(s) = shooting {
@@ -529,14 +540,12 @@ pub fn floquet_warnings(floquet: &Floquet, rpm: f64) -> Vec<String> {
             floquet.spectral_radius, floquet.unstable
         ));
     }
-    if floquet.nearest_to_one.1 < NEAR_RESONANCE {
-        let z = floquet.nearest_to_one.0;
+    if let Some(near) = &floquet.near_resonance {
         w.push(format!(
-            "near resonance at {rpm:.3} rpm: a Floquet multiplier ({:.6} {:+.6}i) is {:.2e} from 1, so the periodic \
-             response amplifies the forcing by about {:.1e}",
-            z.re,
-            z.im,
+            "near resonance at {rpm:.3} rpm: a Floquet multiplier is {:.2e} from 1 ({}), so the periodic response \
+             amplifies the forcing by about {:.1e}",
             floquet.nearest_to_one.1,
+            near.describe(),
             1.0 / floquet.nearest_to_one.1
         ));
     }
@@ -738,10 +747,11 @@ fn sample_revolution(
     Ok((samples, end, condition, stats))
 }
 
-/// The largest number of independent DOFs for which shooting is the default: measured on
-/// the bundled scene (README, "The periodic steady state"), shooting's cost per revolution
-/// grows as n³ against the run's n³/3 + assembly, and it stops paying at about this size.
-pub const AUTO_SHOOTING_MAX_DOFS: usize = 24;
+/// The largest number of independent DOFs for which shooting is the default. Its revolution
+/// of 2n right-hand sides costs O(n³) a step against the run's assembly and O(n³/3)
+/// factorisation; measured on the bundled scene with 2 % damping (`benches/steady_state.rs`,
+/// README): 3.6× faster at 6 DOFs, 2.1× at 14, 1.5× at 30, 0.64× at 62.
+pub const AUTO_SHOOTING_MAX_DOFS: usize = 32;
 
 /// The method of a scene: as it says, or shooting where it is faster (an implicit
 /// integrator, a constant-speed drive and at most [`AUTO_SHOOTING_MAX_DOFS`] independent
