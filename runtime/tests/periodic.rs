@@ -260,3 +260,69 @@ fn the_undamped_thesis_model_has_a_periodic_solution() {
     let mut sys = System::new(&few).unwrap();
     assert!(run(&few, &mut sys, integ.as_mut(), |_, _| {}).is_err());
 }
+
+fn ked(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_ked")).args(args).output().unwrap()
+}
+
+/// `ked stability` writes the CSV and the chart, shading the unstable speeds (the bundled
+/// four-bar is unstable from 585 to 598 rpm and again at 600); a bad range writes nothing.
+#[test]
+fn ked_stability_writes_the_csv_and_the_chart() {
+    let dir = std::env::temp_dir().join(format!("ked-stability-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = format!("{}/scenes/hossne-fourbar.toml", env!("CARGO_MANIFEST_DIR"));
+    let out = dir.join("map");
+    let o = ked(&["stability", &scene, "--rpm", "575:595:5", "--out", out.to_str().unwrap(), "--threads", "2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("stability.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert!(lines.next().unwrap().starts_with("rpm,spectral_radius,unstable_multipliers,"));
+    let rows: Vec<(f64, f64, usize)> = lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].parse().unwrap(), f[1].parse().unwrap(), f[2].parse().unwrap())
+        })
+        .collect();
+    assert_eq!(rows.iter().map(|r| r.0).collect::<Vec<_>>(), vec![575.0, 580.0, 585.0, 590.0, 595.0]);
+    for (rpm, rho, unstable) in &rows {
+        assert_eq!(*unstable > 0, *rho > 1.0 + UNSTABLE_MARGIN, "{rpm} rpm");
+        assert_eq!(*unstable > 0, *rpm >= 585.0, "{rpm} rpm: ρ = {rho}");
+    }
+    let svg = std::fs::read_to_string(out.join("stability.svg")).unwrap();
+    assert_eq!(svg.matches("fill=\"#f6c9c4\"").count(), 1, "one shaded region");
+    let bad = dir.join("bad");
+    let o = ked(&["stability", &scene, "--rpm", "600:50:3", "--out", bad.to_str().unwrap()]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--rpm 600:50:3"));
+    assert!(!bad.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `ked run` puts the Floquet analysis of its model in `summary.json` whichever method finds
+/// the steady state, and shooting's closure with it.
+#[test]
+fn ked_run_reports_the_spectral_radius() {
+    let dir = std::env::temp_dir().join(format!("ked-run-periodic-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = format!("{}/scenes/hossne-fourbar.toml", env!("CARGO_MANIFEST_DIR"));
+    let mut radius = Vec::new();
+    for method in ["shooting", "integrate"] {
+        let out = dir.join(method);
+        let o = ked(&["run", &scene, "--steady-state", method, "--quiet", "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+        let p = &summary["periodic"];
+        assert_eq!(p["steady_state"], method);
+        assert_eq!(p["shooting"].is_object(), method == "shooting");
+        if method == "shooting" {
+            assert!(p["shooting"]["closure"].as_f64().unwrap() <= periodic::CLOSURE_TARGET);
+        }
+        radius.push(p["floquet"]["spectral_radius"].as_f64().unwrap());
+    }
+    assert!(radius[0] < 1.0 && (radius[0] - radius[1]).abs() < 1e-12 * radius[0], "{radius:?}");
+    let o = ked(&["run", &scene, "--steady-state", "guess", "--out", dir.join("x").to_str().unwrap()]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--steady-state guess"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
