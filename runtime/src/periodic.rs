@@ -25,7 +25,9 @@
 //! ked are linear in the elastic state (no term of the equations depends on it), so one
 //! iteration from z₀ = 0 is exact up to round-off; the revolution that then samples the
 //! outputs with the run's own integrator checks that it closes, and a further iteration runs
-//! when it does not close to [`CLOSURE_TARGET`]. The adaptive Runge–Kutta pair chooses its
+//! when it does not close to [`CLOSURE_TARGET`]. That revolution replays the matrices recorded
+//! in the first (bitwise the same, at the same instants) when they fit in
+//! [`REPLAY_BUDGET_BYTES`], instead of assembling them again. The adaptive Runge–Kutta pair chooses its
 //! steps from the state, so its revolution is not an affine map: shooting refuses it.
 //!
 //! **Resonance.** Without damping the periodic solution exists unless a multiplier is 1; the
@@ -43,8 +45,9 @@ use crate::scene::{DriveProfile, IntegratorSpec, Quantity, Scene, SteadyStateMet
 use crate::simulate::{ConditionReport, CoordinateChange, RunError, RunResult, System};
 
 /// Shooting's target for the closure ‖z(T) − z₀‖/‖z₀‖ of the sampled revolution. A linear
-/// model closes to round-off amplified by the condition of I − Φ (measured: 1e-13 to 1e-11
-/// on the bundled scenes); a closure above this target asks for another Newton iteration.
+/// model closes to round-off amplified by the condition of I − Φ (measured: 4e-15 to 1.3e-11
+/// on the bundled scenes, 5.8e-9 on the undamped thesis model, κ = 4.9e14); a closure above
+/// this target asks for another Newton iteration.
 pub const CLOSURE_TARGET: f64 = 1e-8;
 
 /// Newton iterations of shooting before it gives up.
