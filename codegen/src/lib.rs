@@ -10,8 +10,10 @@
 //! 4. [`rotation`] — local blocks → global blocks [T][X][T]ᵀ, [T](Q);
 //! 5. [`element`] — runs 1–4 and checks their identities; the record the emitters walk;
 //! 6. [`report`] — Markdown, LaTeX and JSON of every derived object;
-//! 7. [`emit`] — straight-line Rust for every block; [`generate`] — the checked-in
-//!    kernel crate and its freshness check.
+//! 7. [`ir`] — every block lowered to a language-neutral straight-line program;
+//!    [`render`] — printed as Rust ([`emit`] keeps the Rust paths), C or Fortran;
+//!    [`generate`] — the checked-in kernel crate, its freshness check, and the C and
+//!    Fortran files of `ked generate --lang`.
 //!
 //! Underneath: [`poly`] (exact Laurent polynomials over big rationals), [`matrix`],
 //! [`parse`] (reads the plain text back). No floating point is used in any derivation;
@@ -22,9 +24,11 @@ pub mod emit;
 pub mod eom;
 pub mod generate;
 pub mod integrals;
+pub mod ir;
 pub mod matrix;
 pub mod parse;
 pub mod poly;
+pub mod render;
 pub mod report;
 pub mod rotation;
 pub mod shape;

@@ -108,7 +108,8 @@ enum Command {
         #[arg(long, value_enum, default_value = "markdown")]
         format: OutputFormat,
     },
-    /// Regenerate the checked-in kernels in generated/ (or check that they are fresh).
+    /// Regenerate the checked-in kernels in generated/ (or check that they are fresh); with
+    /// --lang c|fortran --out DIR, write the kernels as C or Fortran files for embedding.
     Generate {
         /// Write nothing; exit non-zero with a diff when any file differs.
         #[arg(long)]
@@ -119,6 +120,20 @@ enum Command {
         /// Also print the operation count of every kernel.
         #[arg(long)]
         costs: bool,
+        /// The language: rust (the checked-in crate in --dir), or c or fortran (files for
+        /// embedding in another program, written to --out).
+        #[arg(long, value_enum, default_value = "rust")]
+        lang: Lang,
+        /// The folder for --lang c (ked_kernels.h, ked_kernels.c) or fortran (ked_kernels.f90).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// With --lang c or fortran: the elements by transverse continuity k, repeatable
+        /// (default the checked-in cubic, quintic and septic: 1, 2, 3).
+        #[arg(long)]
+        continuity: Vec<u32>,
+        /// With --lang c or fortran and --continuity: the axial continuity of every element.
+        #[arg(long, default_value_t = 0)]
+        axial_continuity: u32,
     },
     /// Dimensional synthesis of a crank-rocker (thesis Ch. III): Case Study I (--oscillation,
     /// --phi4, --mu1) or II (--oscillation, --theta1, --theta3); angles in degrees. Prints the
@@ -225,6 +240,14 @@ impl ElementName {
     }
 }
 
+/// The languages of `ked generate --lang`.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Lang {
+    Rust,
+    C,
+    Fortran,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum OutputFormat {
     Markdown,
@@ -318,7 +341,18 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             print!("{}", render(&derived, format));
             Ok(ExitCode::SUCCESS)
         }
-        Command::Generate { check, dir, costs } => generate(check, &dir, costs),
+        Command::Generate {
+            check,
+            dir,
+            costs,
+            lang,
+            out,
+            continuity,
+            axial_continuity,
+        } => match lang {
+            Lang::Rust if out.is_none() && continuity.is_empty() => generate(check, &dir, costs),
+            _ => generate_embedded(lang, check, out, &continuity, axial_continuity),
+        },
         Command::Run {
             scene,
             out,
@@ -461,6 +495,53 @@ fn generate(check: bool, dir: &std::path::Path, costs: bool) -> Result<ExitCode,
     }
     let changed = write_kernel_crate(dir)?;
     eprintln!("{} file(s) rewritten in {}", changed.len(), dir.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `ked generate --lang c|fortran --out DIR`: the kernels as C or Fortran files, or with
+/// `--check` a comparison with the files already in DIR.
+fn generate_embedded(lang: Lang, check: bool, out: Option<PathBuf>, continuity: &[u32], axial: u32) -> Result<ExitCode, String> {
+    use ked_codegen::generate::{embedded_files, write_files, Language, CHECKED_IN};
+    let language = match lang {
+        Lang::Rust => {
+            return Err(
+                "--out and --continuity apply to --lang c and --lang fortran; the Rust kernels of other orders come from \
+                        ked_derive::element_kernels!(continuity = K)"
+                    .into(),
+            )
+        }
+        Lang::C => Language::C,
+        Lang::Fortran => Language::Fortran,
+    };
+    let Some(out) = out else {
+        return Err(format!("--lang {} needs --out DIR, the folder to write the files to", language.name()));
+    };
+    if continuity.is_empty() && axial != 0 {
+        return Err("--axial-continuity needs --continuity K".into());
+    }
+    let specs = if continuity.is_empty() {
+        CHECKED_IN.to_vec()
+    } else {
+        continuity.iter().map(|&k| ElementSpec::new(k, axial)).collect::<Result<Vec<_>, _>>()?
+    };
+    let files = embedded_files(language, &specs)?;
+    if check {
+        let stale: Vec<_> = files
+            .iter()
+            .filter(|f| std::fs::read_to_string(out.join(&f.path)).ok().as_deref() != Some(f.contents.as_str()))
+            .collect();
+        for f in &stale {
+            eprintln!("stale: {}", out.join(&f.path).display());
+        }
+        if stale.is_empty() {
+            eprintln!("{} kernels in {} are fresh", language.name(), out.display());
+            return Ok(ExitCode::SUCCESS);
+        }
+        return Ok(ExitCode::FAILURE);
+    }
+    for path in write_files(&out, &files)? {
+        eprintln!("wrote {}", path.display());
+    }
     Ok(ExitCode::SUCCESS)
 }
 
