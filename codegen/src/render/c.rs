@@ -8,7 +8,7 @@ use std::fmt::Write;
 
 use crate::element::Element;
 use crate::ir::{block_doc, blocks, lower, param_ident, param_key, Kernel};
-use crate::render::{derive_args, float_literal, infix, overview};
+use crate::render::{derive_args, float_literal, infix, overview, wrap};
 
 /// The header's include guard and the name of the two files.
 pub const HEADER: &str = "ked_kernels.h";
@@ -42,7 +42,9 @@ fn comment(out: &mut String, lines: &[String]) {
         if l.is_empty() {
             out.push_str(" *\n");
         } else {
-            let _ = writeln!(out, " * {}", l.replace("*/", "* /"));
+            for part in wrap(&l.replace("*/", "* /"), 93) {
+                let _ = writeln!(out, " * {part}");
+            }
         }
     }
     out.push_str(" */\n");
@@ -138,13 +140,13 @@ global state, safe to call from any thread.",
         let _ = writeln!(h);
         comment(
             &mut h,
-            &[
-                format!("Evaluates the {name} block called `block` (one of ked_{name}_blocks), reading each input by its"),
-                "symbol name through value(symbol, context) (L, m, EA, EI, thetadot, thetaddot, x1dot, y1dot, x1ddot,".to_string(),
-                "y1ddot, ax1, ay1, gX, gY, P0, P1, P2, c, s, x; in an unspecified order), and writes it row-major into".to_string(),
-                "out. Returns KED_OK with *rows and *cols set, KED_UNKNOWN_BLOCK, or KED_OUT_TOO_SMALL when".to_string(),
-                "out_len < rows * cols (nothing is written then). Meant for tools; solvers call the typed functions.".to_string(),
-            ],
+            &[format!(
+                "Evaluates the {name} block called `block` (one of ked_{name}_blocks), reading each input by its \
+symbol name through value(symbol, context) (L, m, EA, EI, thetadot, thetaddot, x1dot, y1dot, x1ddot, \
+y1ddot, ax1, ay1, gX, gY, P0, P1, P2, c, s, x; in an unspecified order), and writes it row-major into \
+out. Returns KED_OK with *rows and *cols set, KED_UNKNOWN_BLOCK, or KED_OUT_TOO_SMALL when \
+out_len < rows * cols (nothing is written then). Meant for tools; solvers call the typed functions."
+            )],
         );
         let sig = evaluate_signature(element);
         let _ = writeln!(h, "{sig};");
