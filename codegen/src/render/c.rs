@@ -1,0 +1,171 @@
+//! C99: `ked_kernels.h` (declarations and their documentation) and `ked_kernels.c` (the
+//! straight-line bodies). Every block is `void ked_<element>_<block>(double <param>, …,
+//! double *restrict out)`, the parameters those of the Rust function in the same order,
+//! `out` written row-major in full (zeros included); `ked_<element>_evaluate` mirrors the
+//! Rust `evaluate`. No allocation, no dependency beyond `<stddef.h>` and `<string.h>`.
+
+use std::fmt::Write;
+
+use crate::element::Element;
+use crate::ir::{block_doc, blocks, lower, param_ident, param_key, Kernel};
+use crate::render::{derive_args, float_literal, infix, overview, wrap};
+
+/// The header's include guard and the name of the two files.
+pub const HEADER: &str = "ked_kernels.h";
+pub const SOURCE: &str = "ked_kernels.c";
+
+fn c_expr(e: &crate::ir::Expr) -> String {
+    infix(e, &float_literal)
+}
+
+/// `KED_QUINTIC` for `quintic`.
+fn macro_prefix(element: &Element) -> String {
+    format!("KED_{}", element.name().to_uppercase())
+}
+
+fn signature(element: &Element, k: &Kernel) -> String {
+    let mut args: Vec<String> = k.block.params.iter().map(|&v| format!("double {}", param_ident(v))).collect();
+    args.push("double *KED_RESTRICT out".to_string());
+    format!("void ked_{}_{}({})", element.name(), k.block.name, args.join(", "))
+}
+
+fn evaluate_signature(element: &Element) -> String {
+    format!(
+        "int ked_{}_evaluate(const char *block, double (*value)(const char *symbol, void *context), void *context, double *KED_RESTRICT out, size_t out_len, size_t *rows, size_t *cols)",
+        element.name()
+    )
+}
+
+fn comment(out: &mut String, lines: &[String]) {
+    out.push_str("/*\n");
+    for l in lines {
+        if l.is_empty() {
+            out.push_str(" *\n");
+        } else {
+            for part in wrap(&l.replace("*/", "* /"), 93) {
+                let _ = writeln!(out, " * {part}");
+            }
+        }
+    }
+    out.push_str(" */\n");
+}
+
+/// `(header, source)` for the elements, in order. `header_lines` name the file's origin.
+pub fn files(elements: &[Element], header_lines: &[String]) -> (String, String) {
+    let mut h = String::new();
+    let mut top = header_lines.to_vec();
+    top.push(String::new());
+    top.extend(overview(
+        "Output: every function writes its whole block into out, row-major (entry (i, j) of an \
+n x n matrix at out[i*n + j], a vector of n entries at out[i]), exact zeros as +0.0; out must \
+hold n*n doubles for a matrix and n for a vector (the KED_<ELEMENT>_DOFS macro gives n) and \
+must not alias anything else the call reads. The functions only compute: no allocation, no \
+global state, safe to call from any thread.",
+    ));
+    comment(&mut h, &top);
+    h.push_str(
+        "#ifndef KED_KERNELS_H\n#define KED_KERNELS_H\n\n#include <stddef.h>\n\n\
+/* `restrict` is C99; C++ compilers spell it __restrict. */\n\
+#if defined(__cplusplus)\n#define KED_RESTRICT __restrict\nextern \"C\" {\n#else\n#define KED_RESTRICT restrict\n#endif\n\n\
+/* Return values of ked_<element>_evaluate. */\n\
+#define KED_OK 0\n#define KED_UNKNOWN_BLOCK 1\n#define KED_OUT_TOO_SMALL 2\n",
+    );
+    let mut c = String::new();
+    comment(&mut c, header_lines);
+    let _ = writeln!(c, "#include \"{HEADER}\"\n\n#include <string.h>");
+    for element in elements {
+        let name = element.name();
+        let p = macro_prefix(element);
+        let bs = blocks(element);
+        let n = element.dofs.len();
+        let _ = writeln!(h, "\n/* ---- {name} ---- */\n");
+        comment(
+            &mut h,
+            &[format!(
+                "The {name} element: transverse continuity k = {}, axial continuity {}, {n} DOFs ordered {}.",
+                element.spec.continuity,
+                element.spec.axial_continuity,
+                element.dofs.iter().map(|d| d.label()).collect::<Vec<_>>().join(", ")
+            )],
+        );
+        let _ = writeln!(h, "#define {p}_DOFS {n}");
+        let _ = writeln!(h, "#define {p}_CONTINUITY {}", element.spec.continuity);
+        let _ = writeln!(h, "#define {p}_AXIAL_CONTINUITY {}", element.spec.axial_continuity);
+        let _ = writeln!(h, "#define {p}_BLOCK_COUNT {}", bs.len());
+        let _ = writeln!(h, "/* The DOFs in order, and the name of every block function (what evaluate accepts). */");
+        let _ = writeln!(h, "extern const char *const ked_{name}_dof_labels[{p}_DOFS];");
+        let _ = writeln!(h, "extern const char *const ked_{name}_blocks[{p}_BLOCK_COUNT];");
+        let labels: Vec<String> = element.dofs.iter().map(|d| format!("\"{}\"", d.label())).collect();
+        let _ = writeln!(c, "\nconst char *const ked_{name}_dof_labels[{p}_DOFS] = {{{}}};", labels.join(", "));
+        let names: Vec<String> = bs.iter().map(|b| format!("\"{}\"", b.name)).collect();
+        let _ = writeln!(c, "const char *const ked_{name}_blocks[{p}_BLOCK_COUNT] = {{{}}};", names.join(", "));
+        let origin = "generated by `ked generate --lang c`";
+        for b in &bs {
+            let k = lower(b);
+            let mut doc = block_doc(element, &k, &derive_args(element), origin);
+            let size = if k.is_vector {
+                format!("{} entries", k.rows)
+            } else {
+                format!("{} x {} row-major", k.rows, k.cols)
+            };
+            doc.push(format!("Writes out[0 .. {}): {size}.", k.rows * k.cols));
+            let _ = writeln!(h);
+            comment(&mut h, &doc);
+            let sig = signature(element, &k);
+            let _ = writeln!(h, "{sig};");
+            let _ = writeln!(c, "\n{sig}\n{{");
+            for v in &b.params {
+                if !k.used.contains(v) {
+                    let _ = writeln!(c, "    (void){};", param_ident(*v));
+                }
+            }
+            for l in &k.lets {
+                let _ = writeln!(c, "    const double {} = {};", l.name, c_expr(&l.value));
+            }
+            let _ = writeln!(
+                c,
+                "    size_t i;\n    for (i = 0; i < {}; i++) {{\n        out[i] = 0.0;\n    }}",
+                k.rows * k.cols
+            );
+            for (i, row) in k.entries.iter().enumerate() {
+                for (j, e) in row.iter().enumerate() {
+                    if let Some(e) = e {
+                        let _ = writeln!(c, "    out[{}] = {};", i * k.cols + j, c_expr(&e.expr()));
+                    }
+                }
+            }
+            c.push_str("}\n");
+        }
+        // The dispatcher.
+        let _ = writeln!(h);
+        comment(
+            &mut h,
+            &[format!(
+                "Evaluates the {name} block called `block` (one of ked_{name}_blocks), reading each input by its \
+symbol name through value(symbol, context) (L, m, EA, EI, thetadot, thetaddot, x1dot, y1dot, x1ddot, \
+y1ddot, ax1, ay1, gX, gY, P0, P1, P2, c, s, x; in an unspecified order), and writes it row-major into \
+out. Returns KED_OK with *rows and *cols set, KED_UNKNOWN_BLOCK, or KED_OUT_TOO_SMALL when \
+out_len < rows * cols (nothing is written then). Meant for tools; solvers call the typed functions."
+            )],
+        );
+        let sig = evaluate_signature(element);
+        let _ = writeln!(h, "{sig};");
+        let _ = writeln!(c, "\n{sig}\n{{");
+        for b in &bs {
+            let size = b.value.rows() * b.value.cols();
+            let args: Vec<String> = b.params.iter().map(|&v| format!("value(\"{}\", context)", param_key(v))).collect();
+            let _ = writeln!(
+                c,
+                "    if (strcmp(block, \"{}\") == 0) {{\n        if (out_len < {size}) {{\n            return KED_OUT_TOO_SMALL;\n        }}\n        ked_{name}_{}({}, out);\n        *rows = {};\n        *cols = {};\n        return KED_OK;\n    }}",
+                b.name,
+                b.name,
+                args.join(", "),
+                b.value.rows(),
+                b.value.cols()
+            );
+        }
+        c.push_str("    return KED_UNKNOWN_BLOCK;\n}\n");
+    }
+    h.push_str("\n#if defined(__cplusplus)\n}\n#endif\n\n#endif /* KED_KERNELS_H */\n");
+    (h, c)
+}
