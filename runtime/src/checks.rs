@@ -26,12 +26,17 @@ use crate::simulate::{RunError, System};
 /// (a change-point linkage, or one within the tolerance of it), [`RunError::CannotTurn`] with
 /// the band of crank angles where it does not close.
 pub fn full_turn(mechanism: &AnyMechanism) -> Result<(), RunError> {
-    let AnyMechanism::FourBar(fb) = mechanism else {
-        // A driven link turns freely; the slider-crank is not built from scenes.
-        return Ok(());
+    let fb = match mechanism {
+        AnyMechanism::FourBar(fb) => fb,
+        AnyMechanism::SliderCrank(sc) => return slider_crank_turn(sc, mechanism.geometry()),
+        // A driven link turns freely.
+        AnyMechanism::DrivenLink(_) => return Ok(()),
     };
     let l = fb.lengths();
-    let (a, b, c, d) = (l.crank, l.coupler, l.rocker, l.ground);
+    // In units of the longest link: the squares and products below overflow for a linkage of
+    // 1e100 m (it was said not to turn "from 180.000 to 180.000 deg"); the angles do not change.
+    let scale = l.crank.max(l.coupler).max(l.rocker).max(l.ground);
+    let (a, b, c, d) = (l.crank / scale, l.coupler / scale, l.rocker / scale, l.ground / scale);
     let sin2 = |f2: f64| {
         let f = f2.sqrt();
         (b + c + f) * (b + c - f) * (f + b - c) * (f - b + c) / (4.0 * b * b * c * c)
@@ -69,6 +74,71 @@ pub fn full_turn(mechanism: &AnyMechanism) -> Result<(), RunError> {
         return Err(RunError::CannotTurn { geometry, from_deg, to_deg });
     }
     Ok(())
+}
+
+/// The slider-crank's [`full_turn`], in closed form: with q = e − a sin θ the rod closes where
+/// cos²θ₂ = (b − q)(b + q)/b² ≥ tol² (the kinematics' own test), and |q| is largest, a + |e|,
+/// at θ = 270° (e ≥ 0) or 90° (e < 0); the crank turns fully iff a + |e| < b (within the
+/// tolerance). The band where the loop does not close: |e − a sin θ| > b√(1 − tol²).
+fn slider_crank_turn(sc: &crate::kinematics::SliderCrank, geometry: crate::kinematics::Geometry) -> Result<(), RunError> {
+    let l = sc.lengths();
+    let scale = l.crank.max(l.rod).max(l.offset.abs());
+    let (a, b, e) = (l.crank / scale, l.rod / scale, l.offset / scale);
+    let tol2 = DEAD_CENTRE_TOL * DEAD_CENTRE_TOL;
+    let q_max = a + e.abs();
+    let cos2 = (b - q_max) * (b + q_max) / (b * b);
+    if cos2 >= tol2 {
+        debug_assert!(sc.crank_rotates_fully());
+        return Ok(());
+    }
+    if cos2 > -tol2 {
+        return Err(RunError::Kinematics(KinematicsError::DeadCentre {
+            geometry,
+            angle_deg: if e >= 0.0 { 270.0 } else { 90.0 },
+            sin_mu: cos2.max(0.0).sqrt(),
+        }));
+    }
+    // The band where q goes past ±b√(1 − tol²) on the side of the worst angle: for e ≥ 0,
+    // q > reach ⇔ sin θ < s = (e − reach)/a, θ ∈ (180° − asin s, 360° + asin s); for e < 0,
+    // q < −reach ⇔ sin θ > s = (e + reach)/a, θ ∈ (asin s, 180° − asin s).
+    let reach = b * (1.0 - tol2).sqrt();
+    let s = if e >= 0.0 { (e - reach) / a } else { (e + reach) / a };
+    if s.abs() >= 1.0 {
+        return Err(RunError::CannotTurn {
+            geometry,
+            from_deg: 0.0,
+            to_deg: 360.0,
+        });
+    }
+    let asin = s.asin().to_degrees();
+    let (from_deg, to_deg) = if e >= 0.0 { (180.0 - asin, 360.0 + asin) } else { (asin, 180.0 - asin) };
+    Err(RunError::CannotTurn { geometry, from_deg, to_deg })
+}
+
+/// Warnings of a finished run, for the binary and library users alike: the spin against the
+/// first bending frequency ([`spin_warnings`]), an elastic deflection beyond the scene's
+/// `limits.deflection_fraction`, a strain beyond the material's yield strain.
+pub fn run_warnings(scene: &crate::scene::Scene, sys: &System, result: &crate::simulate::RunResult) -> Vec<String> {
+    let mut warnings = spin_warnings(sys, scene.drive.speed.0);
+    let max_defl = result.samples.iter().map(|s| s.deflection_ratio).fold(0.0, f64::max);
+    if max_defl > scene.limits.deflection_fraction {
+        warnings.push(format!(
+            "the elastic deflection reaches {:.2} % of a link's length (limit {:.2} %): the linear theory assumes small deformations",
+            100.0 * max_defl,
+            100.0 * scene.limits.deflection_fraction
+        ));
+    }
+    if let Some(yield_strain) = scene.material.yield_strain {
+        let peak = result
+            .samples
+            .iter()
+            .flat_map(|s| s.strains.iter().map(|(b, a)| b.abs() + a.abs()))
+            .fold(0.0, f64::max);
+        if peak > yield_strain {
+            warnings.push(format!("the strain reaches {peak:.3e}, above the yield strain {yield_strain:.3e} of the scene"));
+        }
+    }
+    warnings
 }
 
 /// The smallest transmission angle min(μ, π − μ) of a four-bar over a revolution, radians
@@ -201,6 +271,50 @@ mod tests {
     /// Whether the kinematics solves at a crank angle in degrees.
     fn closes(m: &AnyMechanism, deg: f64) -> bool {
         m.solve(CrankState::new(deg.to_radians(), 1.0, 0.0)).is_ok()
+    }
+
+    fn slider_crank(crank: f64, rod: f64, offset: f64) -> AnyMechanism {
+        let lengths = crate::kinematics::SliderCrankLengths { crank, rod, offset };
+        AnyMechanism::SliderCrank(crate::kinematics::SliderCrank::new(Ground::default(), lengths, Branch::Open).unwrap())
+    }
+
+    /// The issue's case: a crank longer than its rod started integrating and failed at 60°.
+    /// Now refused before the run, with the four-bar's wording and the band the kinematics
+    /// itself fails in.
+    #[test]
+    fn issue11_a_slider_crank_that_cannot_turn_is_refused_with_its_band() {
+        full_turn(&slider_crank(7.0, 10.0, 0.0)).unwrap();
+        full_turn(&slider_crank(7.0, 10.0, -2.9)).unwrap();
+        for (a, b, e) in [(12.0, 10.0, 0.0), (7.0, 10.0, 4.0), (7.0, 10.0, -4.0), (30.0, 10.0, 5.0)] {
+            let m = slider_crank(a, b, e);
+            let err = full_turn(&m).unwrap_err();
+            let RunError::CannotTurn { from_deg, to_deg, .. } = err else { panic!("{err}") };
+            assert!(err.to_string().contains("cannot turn through a full revolution"), "{err}");
+            assert!(from_deg < to_deg && to_deg - from_deg < 360.0, "{from_deg} {to_deg}");
+            for edge in [from_deg, to_deg] {
+                let inside = if edge == from_deg { edge + 1e-6 } else { edge - 1e-6 };
+                assert!(closes(&m, edge - (inside - edge)), "{a} {b} {e}: closes just outside {edge}");
+                assert!(!closes(&m, inside), "{a} {b} {e}: fails just inside {edge}");
+            }
+        }
+        assert!(matches!(full_turn(&slider_crank(3.0, 10.0, 7.0)), Err(RunError::Kinematics(KinematicsError::DeadCentre { .. }))));
+        let scene = include_str!("../scenes/slider-crank.toml").replace("crank = \"7 in\"", "crank = \"12 in\"");
+        let scene = Scene::parse(&scene, "s").unwrap();
+        let e = crate::simulate::System::new(&scene).err().expect("refused").to_string();
+        assert!(e.contains("slider-crank") && e.contains("cannot turn"), "{e}");
+    }
+
+    /// Was: "does not turn from 180.000 to 180.000 deg" (the squares overflowed).
+    #[test]
+    fn issue11_a_four_bar_scaled_to_1e100_m_turns_like_the_thesis_one() {
+        let l = |x: f64| x * 1e100;
+        let lengths = FourBarLengths {
+            ground: l(11.0),
+            crank: l(7.0),
+            coupler: l(10.0),
+            rocker: l(12.0),
+        };
+        full_turn(&AnyMechanism::FourBar(FourBar::new(Ground::default(), lengths, Branch::Open).unwrap())).unwrap();
     }
 
     #[test]

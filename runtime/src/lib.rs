@@ -12,6 +12,7 @@ pub mod integrators;
 pub mod inverse_dynamics;
 pub mod kinematics;
 pub mod modes;
+pub mod output_dir;
 pub mod outputs;
 pub mod plot;
 pub mod report;
@@ -21,6 +22,7 @@ pub mod simulate;
 pub mod study;
 pub mod synthesis;
 pub mod transient;
+pub mod units;
 
 /// A number as a message shows it: the shortest text that reads back to it (`1e-200`, not
 /// two hundred zeros; `0.1778`, not `0.17779999999999999`), whole numbers without a decimal

@@ -449,7 +449,7 @@ pub fn write(dir: &std::path::Path, r: &ModesResult, scene_file: &str, scene: &S
     out.write("shapes.csv", shapes_csv(r).as_bytes())?;
     out.write("modes.svg", modes_svg(r, &format!("Natural frequencies: {}", scene.title)).as_bytes())?;
     out.write("summary.md", summary_md(r, scene_file, scene).as_bytes())?;
-    out.commit()
+    Ok(out.commit()?)
 }
 
 #[cfg(test)]

@@ -2,76 +2,12 @@
 //! temporary directory that replaces the target only when everything is written.
 
 use std::fmt::Write as _;
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::simulate::{RunResult, System};
 
-/// Writes files into `<out>.partial-<pid>` and renames it to `out` at the end; on any
-/// error the partial directory is removed and `out` is left as it was.
-pub struct AtomicDir {
-    target: PathBuf,
-    temp: PathBuf,
-    done: bool,
-}
-
-impl AtomicDir {
-    pub fn new(target: &Path) -> Result<AtomicDir, String> {
-        let name = target.file_name().ok_or_else(|| format!("{}: not a directory name", target.display()))?;
-        let parent = match target.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        if !parent.is_dir() {
-            return Err(format!("{}: the parent directory {} does not exist", target.display(), parent.display()));
-        }
-        if target.exists() && !target.is_dir() {
-            return Err(format!("{}: exists and is not a directory", target.display()));
-        }
-        let temp = parent.join(format!(".{}.partial-{}", name.to_string_lossy(), std::process::id()));
-        let _ = std::fs::remove_dir_all(&temp);
-        std::fs::create_dir(&temp).map_err(|e| format!("{}: cannot create: {e}", temp.display()))?;
-        Ok(AtomicDir {
-            target: target.to_path_buf(),
-            temp,
-            done: false,
-        })
-    }
-
-    pub fn write(&self, name: &str, contents: &[u8]) -> Result<(), String> {
-        let path = self.temp.join(name);
-        let mut f = std::fs::File::create(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-        f.write_all(contents).map_err(|e| format!("{}: {e}", path.display()))
-    }
-
-    /// Moves the finished directory into place (an existing one is replaced).
-    pub fn commit(mut self) -> Result<(), String> {
-        let backup = self.temp.with_extension("old");
-        let had_old = self.target.exists();
-        if had_old {
-            std::fs::rename(&self.target, &backup).map_err(|e| format!("{}: cannot replace: {e}", self.target.display()))?;
-        }
-        if let Err(e) = std::fs::rename(&self.temp, &self.target) {
-            if had_old {
-                let _ = std::fs::rename(&backup, &self.target);
-            }
-            return Err(format!("{}: cannot write: {e}", self.target.display()));
-        }
-        if had_old {
-            let _ = std::fs::remove_dir_all(&backup);
-        }
-        self.done = true;
-        Ok(())
-    }
-}
-
-impl Drop for AtomicDir {
-    fn drop(&mut self) {
-        if !self.done {
-            let _ = std::fs::remove_dir_all(&self.temp);
-        }
-    }
-}
+/// The output directory: see [`crate::output_dir`] (manifest, refusal of foreign directories).
+pub use crate::output_dir::AtomicDir;
 
 /// Peak positive and negative value of a series.
 pub fn peaks(values: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -312,7 +248,7 @@ pub fn write_all(dir: &Path, sys: &System, result: &RunResult, info: &RunInfo) -
     let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     out.write("summary.json", text.as_bytes())?;
     out.write("report.md", crate::report::report_md(sys, result, info).as_bytes())?;
-    out.commit()
+    Ok(out.commit()?)
 }
 
 /// `forces.csv`: rigid-body joint reactions and input torque of a four-bar every degree of

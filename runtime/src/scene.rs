@@ -35,6 +35,18 @@ pub enum SceneError {
 /// revolutions, so this bounds its memory.
 pub const MAX_STEPS_PER_REVOLUTION: usize = 100_000;
 
+/// The fewest steps a revolution may take: fewer cannot resolve the revolution (at 360° a
+/// run compared two single samples and reported a steady state after 2 steps).
+pub const MIN_STEPS_PER_REVOLUTION: usize = 36;
+
+/// The largest scene file read, bytes (the bundled scenes are under 4 kB; a path to
+/// `/dev/zero` was read until memory ran out).
+pub const MAX_SCENE_BYTES: u64 = 1 << 20;
+
+/// The largest |start angle|, rad: one revolution either way (1e20 rad froze the crank, whose
+/// angle then had no significant digits left for a step).
+pub const MAX_START_ANGLE: f64 = std::f64::consts::TAU;
+
 /// The shortest link a four-bar may have, relative to its longest.
 pub const MIN_LENGTH_RATIO: f64 = 1e-6;
 
@@ -42,75 +54,134 @@ pub const MIN_LENGTH_RATIO: f64 = 1e-6;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Quantity(pub f64);
 
-/// The units a scene may use, with their factor to SI.
-const UNITS: &[(&str, f64)] = &[
-    // length
-    ("m", 1.0),
-    ("mm", 1e-3),
-    ("cm", 1e-2),
-    ("in", 0.0254),
-    ("ft", 0.3048),
-    // mass
-    ("kg", 1.0),
-    ("g", 1e-3),
-    ("slug", 14.593_902_937_206_364),
-    ("lb", 0.453_592_37),
-    // force (pound-force from the standard gravity 9.80665 m/s²)
-    ("N", 1.0),
-    ("lbf", 4.448_221_615_260_5),
-    // time, angle, frequency
-    ("s", 1.0),
-    ("ms", 1e-3),
-    ("rad", 1.0),
-    ("deg", std::f64::consts::PI / 180.0),
-    ("rpm", std::f64::consts::PI / 30.0),
-    ("Hz", 1.0),
-    // pressure and modulus
-    ("Pa", 1.0),
-    ("kPa", 1e3),
-    ("MPa", 1e6),
-    ("GPa", 1e9),
-    ("psi", 6_894.757_293_168_361),
-];
-
-fn unit_factor(unit: &str) -> Result<f64, String> {
-    // A unit is a product/quotient of the names above with integer powers: slug/ft^3, N*m/rad.
-    let mut factor = 1.0;
-    let mut dividing = false;
-    let mut rest = unit.trim();
-    if rest.is_empty() {
-        return Ok(1.0);
-    }
-    loop {
-        let end = rest.find(['*', '/']).unwrap_or(rest.len());
-        let (word, power) = match rest[..end].split_once('^') {
-            Some((w, p)) => (w.trim(), p.trim().parse::<i32>().map_err(|_| format!("bad power in unit '{unit}'"))?),
-            None => (rest[..end].trim(), 1),
-        };
-        let f = UNITS
-            .iter()
-            .find(|(n, _)| *n == word)
-            .map(|(_, f)| *f)
-            .ok_or_else(|| format!("unknown unit '{word}' (known: {})", UNITS.iter().map(|u| u.0).collect::<Vec<_>>().join(", ")))?;
-        let f = f.powi(power);
-        factor = if dividing { factor / f } else { factor * f };
-        if end == rest.len() {
-            return Ok(factor);
-        }
-        dividing = &rest[end..end + 1] == "/" || dividing && &rest[end..end + 1] == "*";
-        rest = &rest[end + 1..];
-    }
-}
-
-/// Parses `"7 in"`, `"10.3e6 psi"`, `"12"`: a number and an optional unit.
+/// Parses `"7 in"`, `"10.3e6 psi"`, `"12"`: a number and an optional unit, into SI, without a
+/// dimension check (scene fields check theirs: [`crate::units::parse`]).
 pub fn parse_quantity(text: &str) -> Result<f64, String> {
-    let text = text.trim();
-    let split = text.find(|c: char| c.is_whitespace()).unwrap_or(text.len());
-    let (num, unit) = text.split_at(split);
-    let value: f64 = num.parse().map_err(|_| format!("'{text}' does not start with a number"))?;
-    Ok(value * unit_factor(unit)?)
+    crate::units::parse_unchecked(text)
 }
 
+/// Reads a scene quantity as its field's [`crate::units::Kind`].
+#[derive(Clone, Copy)]
+struct KindSeed(&'static crate::units::Kind);
+
+impl<'de> de::DeserializeSeed<'de> for KindSeed {
+    type Value = Quantity;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Quantity, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl de::Visitor<'_> for KindSeed {
+    type Value = Quantity;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        write!(
+            f,
+            "{}: a number in {} or a string \"value unit\" (e.g. {})",
+            self.0.name, self.0.si_unit, self.0.examples
+        )
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Quantity, E> {
+        Ok(Quantity(v))
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Quantity, E> {
+        Ok(Quantity(v as f64))
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Quantity, E> {
+        Ok(Quantity(v as f64))
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Quantity, E> {
+        crate::units::parse(v, self.0).map(Quantity).map_err(E::custom)
+    }
+}
+
+/// An optional quantity of a kind.
+struct OptSeed(&'static crate::units::Kind);
+
+impl<'de> de::Visitor<'de> for OptSeed {
+    type Value = Option<Quantity>;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        KindSeed(self.0).expecting(f)
+    }
+    fn visit_none<E: de::Error>(self) -> Result<Self::Value, E> {
+        Ok(None)
+    }
+    fn visit_unit<E: de::Error>(self) -> Result<Self::Value, E> {
+        Ok(None)
+    }
+    fn visit_some<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        de::DeserializeSeed::deserialize(KindSeed(self.0), d).map(Some)
+    }
+}
+
+/// Exactly two quantities of a kind (`[x, y]`): a third value is an error, not dropped.
+struct PairSeed(&'static crate::units::Kind);
+
+impl<'de> de::Visitor<'de> for PairSeed {
+    type Value = Option<[Quantity; 2]>;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        write!(f, "an array of exactly two values, each {}", self.0.name)
+    }
+    fn visit_none<E: de::Error>(self) -> Result<Self::Value, E> {
+        Ok(None)
+    }
+    fn visit_some<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        d.deserialize_seq(self)
+    }
+    fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        let mut values = Vec::new();
+        while let Some(q) = seq.next_element_seed(KindSeed(self.0))? {
+            values.push(q);
+            if values.len() > 2 {
+                break;
+            }
+        }
+        match values[..] {
+            [a, b] => Ok(Some([a, b])),
+            _ => Err(de::Error::custom(format!(
+                "expected exactly two values [x, y], each {}, got {}{}",
+                self.0.name,
+                values.len(),
+                if values.len() > 2 { " or more" } else { "" }
+            ))),
+        }
+    }
+}
+
+/// `deserialize_with` functions, one per kind of field: `length`, `opt_length`, `pair_frequency`…
+macro_rules! quantity_fields {
+    ($($one:ident, $opt:ident, $pair:ident => $kind:ident;)*) => {$(
+        #[allow(dead_code)]
+        fn $one<'de, D: Deserializer<'de>>(d: D) -> Result<Quantity, D::Error> {
+            de::DeserializeSeed::deserialize(KindSeed(&crate::units::$kind), d)
+        }
+        #[allow(dead_code)]
+        fn $opt<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Quantity>, D::Error> {
+            d.deserialize_option(OptSeed(&crate::units::$kind))
+        }
+        #[allow(dead_code)]
+        fn $pair<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[Quantity; 2]>, D::Error> {
+            d.deserialize_option(PairSeed(&crate::units::$kind))
+        }
+    )*};
+}
+
+quantity_fields! {
+    length, opt_length, pair_length => LENGTH;
+    mass, opt_mass, pair_mass => MASS;
+    force, opt_force, pair_force => FORCE;
+    time, opt_time, pair_time => TIME;
+    angle, opt_angle, pair_angle => ANGLE;
+    density, opt_density, pair_density => DENSITY;
+    modulus, opt_modulus, pair_modulus => MODULUS;
+    acceleration, opt_acceleration, pair_acceleration => ACCELERATION;
+    inertia, opt_inertia, pair_inertia => INERTIA;
+    speed, opt_speed, pair_speed => SPEED;
+    frequency, opt_frequency, pair_frequency => FREQUENCY;
+    torsional_stiffness, opt_torsional_stiffness, pair_torsional_stiffness => TORSIONAL_STIFFNESS;
+}
+
+/// A quantity without a declared kind: any unit of the table, unchecked. Every field of
+/// [`Scene`] declares its kind instead (`#[serde(deserialize_with = "length")]`).
 impl<'de> Deserialize<'de> for Quantity {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         struct V;
@@ -126,7 +197,7 @@ impl<'de> Deserialize<'de> for Quantity {
                 Ok(Quantity(v as f64))
             }
             fn visit_str<E: de::Error>(self, v: &str) -> Result<Quantity, E> {
-                parse_quantity(v).map(Quantity).map_err(E::custom)
+                crate::units::parse_unchecked(v).map(Quantity).map_err(E::custom)
             }
         }
         d.deserialize_any(V)
@@ -169,9 +240,13 @@ pub struct Scene {
 pub enum MechanismSpec {
     /// A four-bar: ground, crank (input), coupler, rocker (output) lengths.
     Fourbar {
+        #[serde(deserialize_with = "length")]
         ground: Quantity,
+        #[serde(deserialize_with = "length")]
         crank: Quantity,
+        #[serde(deserialize_with = "length")]
         coupler: Quantity,
+        #[serde(deserialize_with = "length")]
         rocker: Quantity,
         #[serde(default)]
         branch: BranchSpec,
@@ -179,15 +254,20 @@ pub enum MechanismSpec {
     /// A slider-crank: crank (input), connecting rod (coupler), the slide along the ground
     /// line at `offset` (positive to its left).
     SliderCrank {
+        #[serde(deserialize_with = "length")]
         crank: Quantity,
+        #[serde(deserialize_with = "length")]
         rod: Quantity,
-        #[serde(default = "zero")]
+        #[serde(default = "zero", deserialize_with = "length")]
         offset: Quantity,
         #[serde(default)]
         branch: BranchSpec,
     },
     /// A single link driven at a hub (the rotating beam).
-    DrivenLink { length: Quantity },
+    DrivenLink {
+        #[serde(deserialize_with = "length")]
+        length: Quantity,
+    },
 }
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
@@ -202,23 +282,27 @@ pub enum BranchSpec {
 #[serde(deny_unknown_fields)]
 pub struct DriveSpec {
     /// Constant crank speed (e.g. `"373 rpm"`).
+    #[serde(deserialize_with = "speed")]
     pub speed: Quantity,
     /// Crank angle at t = 0.
-    #[serde(default = "zero")]
+    #[serde(default = "zero", deserialize_with = "angle")]
     pub start_angle: Quantity,
     /// How the crank root is held: `rigid` (its slope follows the drive), `free` (the thesis'
     /// choice), `compliant` (a torsional spring and a flywheel between drive and crank).
     #[serde(default)]
     pub mode: DriveMode,
     /// Torsional stiffness of the drive, with `mode = "compliant"` (N·m/rad).
+    #[serde(default, deserialize_with = "opt_torsional_stiffness")]
     pub stiffness: Option<Quantity>,
     /// Rotary inertia at the crank root, with `mode = "compliant"` (kg·m²).
+    #[serde(default, deserialize_with = "opt_inertia")]
     pub inertia: Option<Quantity>,
     /// The time law of the crank: `constant` speed, or a smooth `spin-up` from rest to
     /// `speed` over `ramp_time` (Kane, Ryan and Banerjee's law), then constant speed.
     #[serde(default)]
     pub profile: DriveProfile,
     /// The duration of the spin-up, with `profile = "spin-up"`.
+    #[serde(default, deserialize_with = "opt_time")]
     pub ramp_time: Option<Quantity>,
 }
 
@@ -246,7 +330,9 @@ pub enum DriveMode {
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Material {
+    #[serde(deserialize_with = "density")]
     pub density: Quantity,
+    #[serde(deserialize_with = "modulus")]
     pub youngs_modulus: Quantity,
     /// Yield strain, for the small-deformation warning (e.g. 0.004).
     pub yield_strain: Option<f64>,
@@ -256,8 +342,10 @@ pub struct Material {
 #[serde(deny_unknown_fields)]
 pub struct Section {
     /// Width out of the plane of motion.
+    #[serde(deserialize_with = "length")]
     pub width: Quantity,
     /// Depth in the plane of motion: bending is about this dimension.
+    #[serde(deserialize_with = "length")]
     pub depth: Quantity,
 }
 
@@ -307,7 +395,9 @@ pub struct LinkSpec {
     pub rigid: bool,
     pub elements: Option<usize>,
     pub element: Option<String>,
+    #[serde(default, deserialize_with = "opt_length")]
     pub width: Option<Quantity>,
+    #[serde(default, deserialize_with = "opt_length")]
     pub depth: Option<Quantity>,
     /// Per-link overrides of the element effects of `[effects]` (absent: as there).
     pub rigid_body_load: Option<bool>,
@@ -324,8 +414,10 @@ pub struct LumpedMass {
     /// a driven link, `tip`.
     pub joint: String,
     /// A mass (`"0.03 kg"`), or give `weight` instead.
+    #[serde(default, deserialize_with = "opt_mass")]
     pub mass: Option<Quantity>,
     /// A weight in force units (`"0.06564 lbf"`), converted with standard gravity.
+    #[serde(default, deserialize_with = "opt_force")]
     pub weight: Option<Quantity>,
 }
 
@@ -353,6 +445,7 @@ pub struct Effects {
     #[serde(default)]
     pub geometric_stiffness: bool,
     /// Gravity vector in global axes (e.g. `[0, "-9.80665 m/s^2"]`); absent: no gravity.
+    #[serde(default, deserialize_with = "pair_acceleration")]
     pub gravity: Option<[Quantity; 2]>,
     /// Rayleigh damping C = alpha M + beta K (alpha in 1/s, beta in s).
     #[serde(default)]
@@ -362,6 +455,7 @@ pub struct Effects {
     /// Or: the modal damping ratio that Rayleigh damping gives at both frequencies of
     /// `damping_band` (and less between them).
     pub damping_ratio: Option<f64>,
+    #[serde(default, deserialize_with = "pair_frequency")]
     pub damping_band: Option<[Quantity; 2]>,
 }
 
@@ -517,15 +611,14 @@ impl Default for Limits {
 impl Scene {
     /// Reads and validates a scene file.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read { file: file.clone(), source })?;
-        Scene::parse(&text, &file)
+        let text = read_text(path)?;
+        Scene::parse(&text, &path.display().to_string())
     }
 
     /// Parses and validates scene text; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
         let scene: Scene = toml::from_str(text).map_err(|e| {
-            let (line, column) = e
+            let (mut line, mut column) = e
                 .span()
                 .map(|s| {
                     let before = &text[..s.start.min(text.len())];
@@ -534,18 +627,28 @@ impl Scene {
                     (line, column)
                 })
                 .unwrap_or((0, 0));
+            let mut message = e.message().to_string();
+            // A tagged table ([mechanism]) is read as a whole, and its errors point at its
+            // header: find the field whose value the message quotes, and point at it.
+            if let Some((field_line, field)) = locate_in_table(text, line, &message) {
+                (line, column) = (field_line, 1);
+                message = format!("{field}: {message}");
+            }
             SceneError::Syntax {
                 file: file.to_string(),
                 line,
                 column,
-                message: e.message().to_string(),
+                message,
             }
         })?;
         scene.validate(file)?;
         Ok(scene)
     }
 
-    fn validate(&self, file: &str) -> Result<(), SceneError> {
+    /// The checks [`Scene::parse`] applies after reading, for scenes built or changed in code
+    /// (the run applies them too: [`crate::simulate::System::new`]); `file` names the scene in
+    /// errors.
+    pub fn validate(&self, file: &str) -> Result<(), SceneError> {
         let bad = |field: &str, value: String, problem: &str| SceneError::Invalid {
             file: file.to_string(),
             field: field.to_string(),
@@ -608,6 +711,13 @@ impl Scene {
         }
         finite("drive.speed", self.drive.speed.0)?;
         finite("drive.start_angle", self.drive.start_angle.0)?;
+        if self.drive.start_angle.0.abs() > MAX_START_ANGLE {
+            return Err(bad(
+                "drive.start_angle",
+                crate::short_number(self.drive.start_angle.0),
+                "must be within one revolution either way (±6.283 rad, ±360 deg)",
+            ));
+        }
         if self.drive.speed.0 == 0.0 {
             return Err(bad("drive.speed", "0".into(), "must not be zero: the run is measured in crank revolutions"));
         }
@@ -736,6 +846,16 @@ impl Scene {
                 "is larger than the run's unit, one revolution (360)",
             ));
         }
+        if 360.0 / self.integrator.step_deg < MIN_STEPS_PER_REVOLUTION as f64 {
+            return Err(bad(
+                "integrator.step_deg",
+                crate::short_number(self.integrator.step_deg),
+                &format!(
+                    "gives fewer than {MIN_STEPS_PER_REVOLUTION} steps per revolution, too few to resolve one (the largest step is {} deg)",
+                    360.0 / MIN_STEPS_PER_REVOLUTION as f64
+                ),
+            ));
+        }
         // Every step of a revolution is kept (the outputs sample it): bound the storage.
         if 360.0 / self.integrator.step_deg > MAX_STEPS_PER_REVOLUTION as f64 {
             return Err(bad(
@@ -757,8 +877,13 @@ impl Scene {
         positive("integrator.rtol", self.integrator.rtol)?;
         positive("integrator.atol", self.integrator.atol)?;
         positive("run.steady_tolerance", self.run.steady_tolerance)?;
-        if self.run.max_revolutions == 0 || self.run.max_revolutions > 100_000 {
-            return Err(bad("run.max_revolutions", self.run.max_revolutions.to_string(), "must be 1 to 100000"));
+        // A steady state compares two revolutions: one can never be enough.
+        if self.run.max_revolutions < 2 || self.run.max_revolutions > 100_000 {
+            return Err(bad(
+                "run.max_revolutions",
+                self.run.max_revolutions.to_string(),
+                "must be 2 to 100000 (a steady state compares two successive revolutions)",
+            ));
         }
         if self.run.min_revolutions == 0 || self.run.min_revolutions > self.run.max_revolutions {
             return Err(bad(
@@ -788,6 +913,61 @@ impl Scene {
             MechanismSpec::DrivenLink { .. } => vec!["tip"],
         }
     }
+}
+
+/// Reads a scene file's text: a regular file of at most [`MAX_SCENE_BYTES`].
+pub fn read_text(path: &Path) -> Result<String, SceneError> {
+    use std::io::Read as _;
+    let file = path.display().to_string();
+    let read = |source| SceneError::Read { file: file.clone(), source };
+    let meta = std::fs::metadata(path).map_err(read)?;
+    let invalid = |problem: String| SceneError::Invalid {
+        file: file.clone(),
+        field: "(the scene file)".into(),
+        value: path.display().to_string(),
+        problem,
+    };
+    if !meta.is_file() {
+        return Err(invalid("is not a regular file".into()));
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_SCENE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(read)?;
+    if bytes.len() as u64 > MAX_SCENE_BYTES {
+        return Err(invalid(format!("is larger than {MAX_SCENE_BYTES} bytes, the most a scene file may have")));
+    }
+    String::from_utf8(bytes).map_err(|_| invalid("is not UTF-8 text".into()))
+}
+
+/// For an error reported at a table's header line: the line and `table.key` of the field whose
+/// value the message quotes (`boolean \`true\``, `'7 kg'`), if exactly one field has it.
+fn locate_in_table(text: &str, line: usize, message: &str) -> Option<(usize, String)> {
+    let lines: Vec<&str> = text.lines().collect();
+    let header = lines.get(line.checked_sub(1)?)?.trim();
+    let table = header.strip_prefix('[')?.strip_suffix(']')?.trim();
+    let quoted = |open: char, close: char| -> Option<&str> {
+        let start = message.find(open)? + open.len_utf8();
+        let len = message[start..].find(close)?;
+        Some(&message[start..start + len])
+    };
+    let needle = quoted('`', '`').or_else(|| quoted('\'', '\''))?.trim_matches('"');
+    let mut found = None;
+    for (i, l) in lines.iter().enumerate().skip(line) {
+        let l = l.trim();
+        if l.starts_with('[') {
+            break;
+        }
+        let Some((key, value)) = l.split_once('=') else { continue };
+        let value = value.split('#').next().unwrap_or("").trim().trim_matches('"');
+        if value == needle {
+            if found.is_some() {
+                return None;
+            }
+            found = Some((i + 1, format!("{table}.{}", key.trim())));
+        }
+    }
+    found
 }
 
 fn check_element(field: &str, name: &str, file: &str) -> Result<(), SceneError> {

@@ -48,6 +48,46 @@ pub enum RunError {
          (relative) between revolutions, tolerance {tolerance:.1e}; add damping or raise run.max_revolutions"
     )]
     NotSteady { revolutions: usize, change: f64, tolerance: f64 },
+    /// A scene that does not pass [`Scene::validate`] (one built or changed in code).
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
+    /// The response stopped being a result: non-finite, or an elastic deflection beyond
+    /// [`DIVERGENCE_DEFLECTION`] of its link's length.
+    #[error(
+        "the run diverged at crank angle {crank_deg:.2} deg (t = {time:.6} s): {what}, integrating with {integrator} at a step of \
+         {step_deg} deg; likely remedies: a smaller integrator.step_deg, method = \"generalized-alpha\" (it damps the highest \
+         modes), or an effect that is missing (effects.geometric_stiffness for a link that spins)"
+    )]
+    Diverged {
+        crank_deg: f64,
+        time: f64,
+        what: String,
+        integrator: String,
+        step_deg: f64,
+    },
+}
+
+/// The largest elastic deflection a run accepts, relative to its link's length: beyond it the
+/// response is not that of a link (the linear theory already stops at
+/// [`crate::scene::Limits::deflection_fraction`], a warning), and the run stops as diverged.
+pub const DIVERGENCE_DEFLECTION: f64 = 1.0;
+
+/// Checks one state of a run; `Err` describes how it diverged.
+pub fn divergence(sys: &System, t: f64, x: &DVector<f64>, deflection_ratio: Option<f64>) -> Result<(), String> {
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        let full = sys.reduction.as_ref().map_or(i, |r| r.independent.get(i).copied().unwrap_or(i));
+        let label = sys.model.labels.get(full).map_or("?", |s| s.as_str());
+        return Err(format!("the DOF {label} is {} at t = {t} s", x[i]));
+    }
+    if let Some(r) = deflection_ratio {
+        if !(r <= DIVERGENCE_DEFLECTION) {
+            return Err(format!(
+                "an elastic deflection reaches {} times its link's length (bound {DIVERGENCE_DEFLECTION})",
+                crate::short_number((r * 1e3).round() / 1e3)
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn cannot_turn(geometry: &crate::kinematics::Geometry, from_deg: f64, to_deg: f64) -> String {
@@ -113,7 +153,10 @@ pub struct System {
 }
 
 impl System {
+    /// Builds the model of a scene after [`Scene::validate`] (a scene built in code gets the
+    /// checks of a scene file) and the checks before a run: the linkage turns fully.
     pub fn new(scene: &Scene) -> Result<System, RunError> {
+        scene.validate("(scene)")?;
         let mech = mechanism(scene)?;
         crate::checks::full_turn(&mech)?;
         let model = Model::new(scene, mech).map_err(RunError::Model)?;
@@ -426,10 +469,19 @@ pub fn run(scene: &Scene, sys: &mut System, integrator: &mut dyn Integrator, mut
     let mut first_steady: Option<(usize, Vec<Sample>)> = None;
     let mut condition = None;
     let condition_stride = steps_per_rev.div_ceil(72);
+    let diverged = |what: String, t: f64, sys: &System| RunError::Diverged {
+        crank_deg: sys.drive.crank(t).angle.to_degrees().rem_euclid(360.0),
+        time: t,
+        what,
+        integrator: integrator_name(&scene.integrator),
+        step_deg: scene.integrator.step_deg,
+    };
     for rev in 1..=scene.run.max_revolutions {
         let mut samples = Vec::with_capacity(steps_per_rev);
         for step in 0..steps_per_rev {
-            samples.push(sample(sys, &state)?);
+            let s = sample(sys, &state)?;
+            divergence(sys, state.t, &state.x, Some(s.deflection_ratio)).map_err(|w| diverged(w, state.t, sys))?;
+            samples.push(s);
             if sys.prepare_step(state.t, &mut state)? {
                 integrator.start(sys, &mut state).map_err(|e| fail(sys, state.t, rev, e))?;
             }

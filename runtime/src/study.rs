@@ -878,7 +878,7 @@ impl Study {
         out.write("study.svg", self.svg(&format!("Accuracy against cost: {}", scene.title)).as_bytes())?;
         let json = serde_json::to_string_pretty(&self.json(scene_file, scene)).map_err(|e| e.to_string())?;
         out.write("study.json", json.as_bytes())?;
-        out.commit()
+        Ok(out.commit()?)
     }
 }
 
