@@ -115,6 +115,34 @@ fn slider_crank_turn(sc: &crate::kinematics::SliderCrank, geometry: crate::kinem
     Err(RunError::CannotTurn { geometry, from_deg, to_deg })
 }
 
+/// Warnings before a run, from the scene alone: average-acceleration Newmark without damping.
+///
+/// Why: Newmark's average acceleration is unconditionally stable for constant M, C and K. The
+/// elastic equations here are written in global axes, where a link's M, C and K turn with it:
+/// they vary in time even at a constant speed. For the highest modes of a fine mesh (ω h ≫ 1)
+/// the trapezoidal rule's energy balance then fails by terms in the rotation per step θ̇h, and
+/// those modes grow. Measured on Kane's spin-up beam (`runtime/scenes/kane-spin-up.toml`,
+/// `ked transient --duration 30`): 4 elements stay bounded at 3.6°; 8 elements diverge at
+/// 3.6° (t = 16.1 s) and also at constant speed (t = 3.1 s, where the motion in the rotating
+/// frame is time-invariant and bounded), are bounded at 1.8° and 0.9° of spin-up, and at
+/// 0.6 rad/s with the same time step; 16 elements diverge at 3.6° and 1.8° and are bounded
+/// at 0.9°; condensing the axial DOFs does not help (it is bending), dropping the frame-rate
+/// terms makes it worse (t = 0.84 s), Rayleigh β = 1e-4 only delays it, and generalized-α
+/// (ρ∞ = 0.9), which damps the highest modes, stays bounded in every case.
+pub fn pre_run_warnings(scene: &crate::scene::Scene) -> Vec<String> {
+    let mut warnings = Vec::new();
+    let (alpha, beta) = scene.effects.rayleigh();
+    if scene.integrator.method == "newmark" && alpha == 0.0 && beta == 0.0 {
+        warnings.push(
+            "Newmark average acceleration without damping: on links that turn, its highest modes can grow (the equations in \
+             global axes vary in time; a fine mesh at a large step diverges), and ked then stops the run as diverged; \
+             method = \"generalized-alpha\" or a smaller integrator.step_deg avoids it"
+                .to_string(),
+        );
+    }
+    warnings
+}
+
 /// Warnings of a finished run, for the binary and library users alike: the spin against the
 /// first bending frequency ([`spin_warnings`]), an elastic deflection beyond the scene's
 /// `limits.deflection_fraction`, a strain beyond the material's yield strain.

@@ -18,9 +18,27 @@ pub struct TransientSample {
     pub tip: Vec<f64>,
 }
 
+/// Why `ked transient` produced no results.
+#[derive(Debug, thiserror::Error)]
+pub enum TransientError {
+    /// A bad `duration`, or one that asks for too many steps.
+    #[error("{0}")]
+    Argument(String),
+    #[error(transparent)]
+    Run(#[from] RunError),
+    #[error(transparent)]
+    Output(#[from] crate::output_dir::OutputError),
+}
+
+/// The most steps a transient run may take (the time it costs: 1e7 steps of the 4-element
+/// spin-up beam take of the order of ten minutes on one core).
+pub const MAX_TRANSIENT_STEPS: usize = 10_000_000;
+
 /// Integrates `sys` from rest at t = 0 to `duration` with fixed steps `dt`, sampling every
 /// `every` steps (and at the start and the end, at the whole number of steps nearest
-/// `duration`).
+/// `duration`). Every step is checked for divergence (a non-finite DOF, a tip deflection
+/// beyond [`crate::simulate::DIVERGENCE_DEFLECTION`] of its link's length): the run stops
+/// there with [`RunError::Diverged`] (whose integrator and step the caller fills in).
 pub fn transient(sys: &mut System, integrator: &mut dyn Integrator, duration: f64, dt: f64, every: usize) -> Result<Vec<TransientSample>, RunError> {
     let n = sys.dofs();
     let mut state = State {
@@ -38,9 +56,31 @@ pub fn transient(sys: &mut System, integrator: &mut dyn Integrator, duration: f6
     integrator.start(sys, &mut state).map_err(|e| fail(0.0, e))?;
     let steps = (duration / dt).round() as usize;
     let mut out = Vec::with_capacity(steps / every.max(1) + 1);
+    let bound: Vec<f64> = sys.model.links.iter().map(|l| crate::simulate::DIVERGENCE_DEFLECTION * l.length).collect();
     for k in 0..=steps {
+        let s = sample(sys, &state)?;
+        let what = crate::simulate::divergence(sys, state.t, &state.x, None).err().or_else(|| {
+            s.tip.iter().zip(&bound).zip(&sys.model.links).find(|((w, b), _)| !(w.abs() <= **b)).map(|((w, _), l)| {
+                format!(
+                    "the tip deflection of the {} reaches {} m, beyond {} times its length {} m",
+                    l.name,
+                    crate::short_number(*w),
+                    crate::simulate::DIVERGENCE_DEFLECTION,
+                    crate::short_number(l.length)
+                )
+            })
+        });
+        if let Some(what) = what {
+            return Err(RunError::Diverged {
+                crank_deg: drive.crank(state.t).angle.to_degrees().rem_euclid(360.0),
+                time: state.t,
+                what,
+                integrator: String::new(),
+                step_deg: f64::NAN,
+            });
+        }
         if k % every.max(1) == 0 || k == steps {
-            out.push(sample(sys, &state)?);
+            out.push(s);
         }
         if k == steps {
             break;
@@ -84,28 +124,36 @@ pub struct TransientSummary {
 /// a run (the stiffness at the final speed included). Writes `transient.csv` (time, drive
 /// rate, every link's tip deflection) and `tip.svg` into `out`, atomically: a failure leaves
 /// nothing there, and a non-finite sample is an error, never a written value.
-pub fn write_transient(scene: &crate::scene::Scene, duration: f64, out: &std::path::Path) -> Result<TransientSummary, String> {
+pub fn write_transient(scene: &crate::scene::Scene, duration: f64, out: &std::path::Path) -> Result<TransientSummary, TransientError> {
     use std::fmt::Write as _;
     if !(duration.is_finite() && duration > 0.0) {
-        return Err(format!("--duration = {duration:?}: must be a positive number of seconds"));
+        return Err(TransientError::Argument(format!("--duration = {duration:?}: must be a positive number of seconds")));
     }
-    let mut sys = System::new(scene).map_err(|e| e.to_string())?;
-    crate::simulate::check_stiffness(&mut sys, 72).map_err(|e| e.to_string())?;
+    // Before any work: the steps the duration asks for (from the scene alone).
+    let dt = scene.integrator.step_deg.to_radians() / scene.drive.speed.0.abs();
+    let steps_f = (duration / dt).round();
+    if !(steps_f <= MAX_TRANSIENT_STEPS as f64) {
+        return Err(TransientError::Argument(format!(
+            "--duration = {duration} s at {dt:e} s a step is {steps_f:e} steps (at most {MAX_TRANSIENT_STEPS:e}): shorten it or raise integrator.step_deg"
+        )));
+    }
+    let mut sys = System::new(scene)?;
+    crate::simulate::check_stiffness(&mut sys, 72)?;
     let speed = sys.drive.speed().abs();
-    let dt = scene.integrator.step_deg.to_radians() / speed;
-    let steps = (duration / dt).round() as usize;
-    if steps > 10_000_000 {
-        return Err(format!(
-            "--duration = {duration} s at {dt:e} s a step is {steps} steps (at most 1e7): shorten it or raise integrator.step_deg"
-        ));
-    }
+    let steps = steps_f as usize;
     let mut integ = crate::simulate::integrator(&scene.integrator, sys.dofs());
     // About 2000 samples whatever the duration.
     let every = (steps / 2000).max(1);
-    let samples = transient(&mut sys, integ.as_mut(), duration, dt, every).map_err(|e| e.to_string())?;
-    if let Some(s) = samples.iter().find(|s| !s.tip.iter().all(|v| v.is_finite())) {
-        return Err(format!("the tip deflection is not finite at t = {} s", s.time));
-    }
+    let samples = transient(&mut sys, integ.as_mut(), duration, dt, every).map_err(|e| match e {
+        RunError::Diverged { crank_deg, time, what, .. } => RunError::Diverged {
+            crank_deg,
+            time,
+            what,
+            integrator: crate::simulate::integrator_name(&scene.integrator),
+            step_deg: scene.integrator.step_deg,
+        },
+        e => e,
+    })?;
     let names: Vec<&str> = sys.model.links.iter().map(|l| l.name).collect();
     let mut csv = String::from("time_s,rate_rad_s");
     for n in &names {

@@ -8,8 +8,147 @@ use clap::{Parser, Subcommand, ValueEnum};
 use ked_codegen::report::{render, Format};
 use ked_codegen::ElementSpec;
 
+/// Exit statuses; 0 only for a complete, finite result.
+mod exit {
+    /// `generate --check` found stale files.
+    pub const CHECK_FAILED: u8 = 1;
+    /// Bad input: the scene file or the command-line arguments.
+    pub const BAD_INPUT: u8 = 2;
+    /// The model cannot be built or turned (the linkage does not close, a dead centre, a
+    /// negative stiffness).
+    pub const MODEL: u8 = 3;
+    /// No periodic steady state within run.max_revolutions.
+    pub const NOT_STEADY: u8 = 4;
+    /// The integration failed or diverged.
+    pub const DIVERGED: u8 = 5;
+    /// A file could not be read or written.
+    pub const IO: u8 = 6;
+    /// The output location is refused: it holds files ked did not write (nothing was touched).
+    pub const REFUSED: u8 = 7;
+}
+
+const EXIT_CODES: &str = "Exit status:
+  0    a complete, finite result
+  1    generate --check: the generated kernels are stale
+  2    bad input: the scene file or the arguments
+  3    the model cannot be built or turned (no assembly, a dead centre, a negative stiffness)
+  4    no periodic steady state within run.max_revolutions
+  5    the integration failed or diverged
+  6    a file could not be read or written
+  7    the output location is refused (it holds files ked did not write; nothing was touched)
+  130  interrupted (SIGINT, SIGTERM, SIGHUP): the earlier output is left as it was
+
+Output directories: ked writes only into a new or empty directory or over its own earlier
+output (recognised by its ked-manifest.json); anything else is refused before any work.";
+
+/// A failed command: its exit status and message.
+struct Failure {
+    code: u8,
+    message: String,
+}
+
+fn input(message: impl std::fmt::Display) -> Failure {
+    Failure {
+        code: exit::BAD_INPUT,
+        message: message.to_string(),
+    }
+}
+
+fn io_failure(message: impl std::fmt::Display) -> Failure {
+    Failure {
+        code: exit::IO,
+        message: message.to_string(),
+    }
+}
+
+fn model_failure(message: impl std::fmt::Display) -> Failure {
+    Failure {
+        code: exit::MODEL,
+        message: message.to_string(),
+    }
+}
+
+impl From<ked_runtime::scene::SceneError> for Failure {
+    fn from(e: ked_runtime::scene::SceneError) -> Failure {
+        use ked_runtime::scene::SceneError;
+        let code = match &e {
+            SceneError::Read { source, .. } if source.kind() != std::io::ErrorKind::NotFound => exit::IO,
+            _ => exit::BAD_INPUT,
+        };
+        Failure { code, message: e.to_string() }
+    }
+}
+
+impl From<ked_runtime::simulate::RunError> for Failure {
+    fn from(e: ked_runtime::simulate::RunError) -> Failure {
+        use ked_runtime::simulate::RunError;
+        let code = match &e {
+            RunError::Scene(s) => return Failure::from_scene_ref(s, e.to_string()),
+            RunError::NotSteady { .. } => exit::NOT_STEADY,
+            RunError::Integration { .. } | RunError::Diverged { .. } => exit::DIVERGED,
+            _ => exit::MODEL,
+        };
+        Failure { code, message: e.to_string() }
+    }
+}
+
+impl Failure {
+    fn from_scene_ref(_: &ked_runtime::scene::SceneError, message: String) -> Failure {
+        Failure {
+            code: exit::BAD_INPUT,
+            message,
+        }
+    }
+
+    /// The same failure with the scene file's name in front.
+    fn in_file(mut self, file: &str) -> Failure {
+        if !self.message.starts_with(file) {
+            self.message = format!("{file}: {}", self.message);
+        }
+        self
+    }
+}
+
+impl From<ked_runtime::output_dir::OutputError> for Failure {
+    fn from(e: ked_runtime::output_dir::OutputError) -> Failure {
+        use ked_runtime::output_dir::OutputError;
+        let code = match &e {
+            OutputError::Refused { .. } => exit::REFUSED,
+            OutputError::Io { .. } => exit::IO,
+        };
+        Failure { code, message: e.to_string() }
+    }
+}
+
+impl From<ked_runtime::transient::TransientError> for Failure {
+    fn from(e: ked_runtime::transient::TransientError) -> Failure {
+        use ked_runtime::transient::TransientError;
+        match e {
+            TransientError::Argument(m) => input(m),
+            TransientError::Run(r) => r.into(),
+            TransientError::Output(o) => o.into(),
+        }
+    }
+}
+
+/// Runs `f` once on a reduced problem and scales its wall time, for the estimate in a bound's
+/// error message: "about N s" (or why no estimate).
+fn estimate_seconds(scale: f64, f: impl FnOnce() -> bool) -> String {
+    let started = std::time::Instant::now();
+    if f() {
+        format!("about {:.0} s", scale * started.elapsed().as_secs_f64())
+    } else {
+        "unknown time".into()
+    }
+}
+
 #[derive(Parser)]
-#[command(name = "ked", version, about = "Kineto-elastodynamics of planar mechanisms with flexible links")]
+#[command(
+    name = "ked",
+    version,
+    about = "Kineto-elastodynamics of planar mechanisms with flexible links",
+    after_help = EXIT_CODES
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -287,17 +426,30 @@ impl BlockName {
 }
 
 fn main() -> ExitCode {
+    // A closed stdout (`ked derive | head`) ends the program quietly, as for any Unix filter,
+    // instead of a panic in print!.
+    #[cfg(unix)]
+    // SAFETY: restores the default action of one signal before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+    ked_runtime::output_dir::clean_up_on_signals();
     let cli = Cli::parse();
     match run(cli) {
         Ok(code) => code,
-        Err(message) => {
+        Err(Failure { code, message }) => {
             eprintln!("ked: error: {message}");
-            ExitCode::FAILURE
+            ExitCode::from(code)
         }
     }
 }
 
-fn run(cli: Cli) -> Result<ExitCode, String> {
+/// The most batches `bench-effects` times.
+const MAX_BATCHES: usize = 10_000;
+/// The finest crank-angle step of `forces` and `modes`, degrees (3600 configurations).
+const MIN_STEP_DEG: f64 = 0.1;
+
+fn run(cli: Cli) -> Result<ExitCode, Failure> {
     match cli.command {
         Command::Derive {
             element,
@@ -306,10 +458,10 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             format,
         } => {
             let spec = match continuity {
-                Some(k) => ElementSpec::new(k, axial_continuity)?,
-                None => ElementSpec::new(element.spec().continuity, axial_continuity)?,
+                Some(k) => ElementSpec::new(k, axial_continuity).map_err(input)?,
+                None => ElementSpec::new(element.spec().continuity, axial_continuity).map_err(input)?,
             };
-            let derived = ked_codegen::derive(spec)?;
+            let derived = ked_codegen::derive(spec).map_err(model_failure)?;
             let format = match format {
                 OutputFormat::Markdown => Format::Markdown,
                 OutputFormat::Latex => Format::Latex,
@@ -344,6 +496,14 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             template,
             chart_dir,
         } => {
+            // Before any work: where it writes.
+            if let Some(path) = &scene_out {
+                let inputs: Vec<&std::path::Path> = template.iter().map(|t| t.as_path()).collect();
+                ked_runtime::output_dir::check_file(path, &inputs)?;
+            }
+            if let Some(dir) = &chart_dir {
+                ked_runtime::output_dir::check(dir, &[])?;
+            }
             let args = ked_runtime::synthesis::cli::SynthArgs {
                 case,
                 oscillation,
@@ -358,15 +518,18 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 template,
                 chart_dir,
             };
-            ked_runtime::synthesis::cli::run(&args).map(|report| {
-                print!("{report}");
-                ExitCode::SUCCESS
-            })
+            let report = ked_runtime::synthesis::cli::run(&args).map_err(input)?;
+            print!("{report}");
+            Ok(ExitCode::SUCCESS)
         }
-        Command::Transient { scene, duration, out } => {
-            let file = scene.display().to_string();
-            let scene = ked_runtime::scene::Scene::load(&scene).map_err(|e| e.to_string())?;
-            let s = ked_runtime::transient::write_transient(&scene, duration, &out).map_err(|e| format!("{file}: {e}"))?;
+        Command::Transient { scene: path, duration, out } => {
+            let file = path.display().to_string();
+            let scene = ked_runtime::scene::Scene::load(&path)?;
+            ked_runtime::output_dir::check(&out, &[&path])?;
+            for w in ked_runtime::checks::pre_run_warnings(&scene) {
+                eprintln!("ked: warning: {w}");
+            }
+            let s = ked_runtime::transient::write_transient(&scene, duration, &out).map_err(|e| Failure::from(e).in_file(&file))?;
             println!(
                 "{file}: {} steps over {duration} s; largest |tip deflection| per link, m (over the run / at full speed):",
                 s.steps
@@ -378,14 +541,19 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Forces {
-            scene,
+            scene: path,
             elements_per_link,
             step_deg,
             out,
         } => {
-            let file = scene.display().to_string();
-            let scene = ked_runtime::scene::Scene::load(&scene).map_err(|e| e.to_string())?;
-            let peak = ked_runtime::rigid_fe::write_forces(&scene, elements_per_link, step_deg, &out).map_err(|e| format!("{file}: {e}"))?;
+            let file = path.display().to_string();
+            let scene = ked_runtime::scene::Scene::load(&path)?;
+            check_step("--step-deg", step_deg, || {
+                ked_runtime::rigid_fe::model_of_scene(&scene, elements_per_link)
+                    .is_ok_and(|(fb, model)| ked_runtime::rigid_fe::revolution(&fb, &model, scene.drive.speed.0, 120.0).is_ok())
+            })?;
+            ked_runtime::output_dir::check(&out, &[&path])?;
+            let peak = ked_runtime::rigid_fe::write_forces(&scene, elements_per_link, step_deg, &out).map_err(|e| model_failure(e).in_file(&file))?;
             println!(
                 "{file}: {elements_per_link} rigid element(s) per link, peak input torque {peak:.4} N·m; results in {}",
                 out.display()
@@ -404,19 +572,52 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
     }
 }
 
-fn effects(path: &std::path::Path) -> Result<ExitCode, String> {
+/// A crank-angle step of `forces` or `modes`: it must resolve a revolution (at least
+/// [`ked_runtime::scene::MIN_STEPS_PER_REVOLUTION`] configurations) and not ask for more than
+/// 360/[`MIN_STEP_DEG`]; the error estimates the time from one run of `probe`, the command at
+/// a step of 120° (three configurations).
+fn check_step(name: &str, step_deg: f64, probe: impl FnOnce() -> bool) -> Result<(), Failure> {
+    let largest = 360.0 / ked_runtime::scene::MIN_STEPS_PER_REVOLUTION as f64;
+    if !(step_deg.is_finite() && step_deg > 0.0) {
+        return Err(input(format!("{name} {step_deg}: must be a positive number of degrees")));
+    }
+    if step_deg > largest {
+        return Err(input(format!(
+            "{name} {step_deg}: gives fewer than {} configurations a revolution, too few to resolve it (the largest step is {largest} deg)",
+            ked_runtime::scene::MIN_STEPS_PER_REVOLUTION
+        )));
+    }
+    if step_deg < MIN_STEP_DEG {
+        let configurations = 360.0 / step_deg;
+        let time = estimate_seconds(configurations / 3.0, probe);
+        return Err(input(format!(
+            "{name} {step_deg}: asks for {configurations:.3e} configurations a revolution ({time} of work and memory in proportion; \
+             the most is {:.0}, a step of {MIN_STEP_DEG} deg)",
+            360.0 / MIN_STEP_DEG
+        )));
+    }
+    Ok(())
+}
+
+fn effects(path: &std::path::Path) -> Result<ExitCode, Failure> {
     let file = path.display().to_string();
-    let scene = ked_runtime::scene::Scene::load(path).map_err(|e| e.to_string())?;
-    let study = ked_runtime::effects::contributions(&scene).map_err(|e| format!("{file}: {e}"))?;
+    let scene = ked_runtime::scene::Scene::load(path)?;
+    let study = ked_runtime::effects::contributions(&scene).map_err(|e| model_failure(e).in_file(&file))?;
     let title = if scene.title.is_empty() { file.clone() } else { scene.title.clone() };
     print!("{}", ked_runtime::effects::contributions_markdown(&title, &study));
     Ok(ExitCode::SUCCESS)
 }
 
-fn bench_effects(path: &std::path::Path, batches: usize) -> Result<ExitCode, String> {
+fn bench_effects(path: &std::path::Path, batches: usize) -> Result<ExitCode, Failure> {
     let file = path.display().to_string();
-    let scene = ked_runtime::scene::Scene::load(path).map_err(|e| e.to_string())?;
-    let rows = ked_runtime::effects::bench(&scene, 72, batches.max(1)).map_err(|e| format!("{file}: {e}"))?;
+    let scene = ked_runtime::scene::Scene::load(path)?;
+    if batches == 0 || batches > MAX_BATCHES {
+        let time = estimate_seconds(batches as f64, || ked_runtime::effects::bench(&scene, 72, 1).is_ok());
+        return Err(input(format!(
+            "--batches {batches}: must be 1 to {MAX_BATCHES} ({batches} batches would take {time}; memory grows with them too)"
+        )));
+    }
+    let rows = ked_runtime::effects::bench(&scene, 72, batches).map_err(|e| model_failure(e).in_file(&file))?;
     println!("Median time of one assembly over 72 configurations of a revolution, {batches} passes: `{file}`\n");
     println!("| switched off | effects on | median µs/assembly |\n|---|---|---|");
     for r in rows {
@@ -435,10 +636,24 @@ fn bench_effects(path: &std::path::Path, batches: usize) -> Result<ExitCode, Str
     Ok(ExitCode::SUCCESS)
 }
 
-fn generate(check: bool, dir: &std::path::Path, costs: bool) -> Result<ExitCode, String> {
+fn generate(check: bool, dir: &std::path::Path, costs: bool) -> Result<ExitCode, Failure> {
     use ked_codegen::generate::{kernel_crate, stale_files, write_kernel_crate};
+    // It rewrites src/lib.rs and more: only in the kernel crate itself, never a user's crate
+    // (the default is a path fixed at build time, which may since have become anything).
+    let manifest = dir.join("Cargo.toml");
+    let is_kernels = std::fs::read_to_string(&manifest).is_ok_and(|t| t.lines().any(|l| l.trim().replace(' ', "") == "name=\"ked-kernels\""));
+    if !is_kernels {
+        return Err(Failure {
+            code: exit::REFUSED,
+            message: format!(
+                "{}: not the ked-kernels crate ({} does not declare name = \"ked-kernels\"); give its folder with --dir",
+                dir.display(),
+                manifest.display()
+            ),
+        });
+    }
     if costs {
-        let (_, table) = kernel_crate()?;
+        let (_, table) = kernel_crate().map_err(model_failure)?;
         println!("element,block,nonzeros,distinct,multiplications,additions,divisions");
         for (element, block, c) in table {
             println!(
@@ -448,7 +663,7 @@ fn generate(check: bool, dir: &std::path::Path, costs: bool) -> Result<ExitCode,
         }
     }
     if check {
-        let stale = stale_files(dir)?;
+        let stale = stale_files(dir).map_err(io_failure)?;
         if stale.is_empty() {
             eprintln!("generated kernels in {} are fresh", dir.display());
             return Ok(ExitCode::SUCCESS);
@@ -457,9 +672,9 @@ fn generate(check: bool, dir: &std::path::Path, costs: bool) -> Result<ExitCode,
             eprintln!("stale: {}\n{diff}", path.display());
         }
         eprintln!("run `cargo run --bin ked -- generate` to regenerate");
-        return Ok(ExitCode::FAILURE);
+        return Ok(ExitCode::from(exit::CHECK_FAILED));
     }
-    let changed = write_kernel_crate(dir)?;
+    let changed = write_kernel_crate(dir).map_err(io_failure)?;
     eprintln!("{} file(s) rewritten in {}", changed.len(), dir.display());
     Ok(ExitCode::SUCCESS)
 }
@@ -481,7 +696,11 @@ const INPUTS: [&str; 13] = [
     "gY",
 ];
 
-fn kernel(element: ElementName, block: BlockName, frame: Frame, set: &str) -> Result<ExitCode, String> {
+fn kernel(element: ElementName, block: BlockName, frame: Frame, set: &str) -> Result<ExitCode, Failure> {
+    kernel_values(element, block, frame, set).map_err(input)
+}
+
+fn kernel_values(element: ElementName, block: BlockName, frame: Frame, set: &str) -> Result<ExitCode, String> {
     let mut values = std::collections::BTreeMap::new();
     for item in set.split(',').map(str::trim).filter(|s| !s.is_empty()) {
         let (k, v) = item.split_once('=').ok_or_else(|| format!("--set: expected NAME=VALUE, got '{item}'"))?;
@@ -551,13 +770,13 @@ fn run_scene(
     step_deg: Option<f64>,
     max_revolutions: Option<usize>,
     quiet: bool,
-) -> Result<ExitCode, String> {
+) -> Result<ExitCode, Failure> {
     use ked_runtime::scene::Scene;
     use ked_runtime::simulate::{check_stiffness, run, System};
-    let mut text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let mut text = ked_runtime::scene::read_text(path)?;
     // Command-line overrides go through the same validation as the file.
     let file = path.display().to_string();
-    let mut scene = Scene::parse(&text, &file).map_err(|e| e.to_string())?;
+    let mut scene = Scene::parse(&text, &file)?;
     if let Some(m) = integrator {
         scene.integrator.method = m;
     }
@@ -567,11 +786,15 @@ fn run_scene(
     if let Some(n) = max_revolutions {
         scene.run.max_revolutions = n;
     }
-    text = toml::to_string(&scene).map_err(|e| e.to_string())?;
-    let scene = Scene::parse(&text, &format!("{file} (with command-line overrides)")).map_err(|e| e.to_string())?;
+    text = toml::to_string(&scene).map_err(input)?;
+    let scene = Scene::parse(&text, &format!("{file} (with command-line overrides)"))?;
+    ked_runtime::output_dir::check(out, &[path])?;
+    for w in ked_runtime::checks::pre_run_warnings(&scene) {
+        eprintln!("ked: warning: {w}");
+    }
     let started = std::time::Instant::now();
-    let mut sys = System::new(&scene).map_err(|e| format!("{file}: {e}"))?;
-    check_stiffness(&mut sys, 72).map_err(|e| format!("{file}: {e}"))?;
+    let mut sys = System::new(&scene).map_err(|e| Failure::from(e).in_file(&file))?;
+    check_stiffness(&mut sys, 72).map_err(|e| Failure::from(e).in_file(&file))?;
     let mut integ = ked_runtime::simulate::integrator(&scene.integrator, ked_runtime::integrators::Dynamics::dofs(&sys));
     let mut bar: Option<indicatif::ProgressBar> = None;
     let max = scene.run.max_revolutions as u64;
@@ -589,30 +812,12 @@ fn run_scene(
             b.set_message(format!("change {change:.2e}"));
         }
     })
-    .map_err(|e| format!("{file}: {e}"))?;
+    .map_err(|e| Failure::from(e).in_file(&file))?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
     let wall = started.elapsed().as_secs_f64();
-    let mut warnings = ked_runtime::checks::spin_warnings(&sys, scene.drive.speed.0);
-    let max_defl = result.samples.iter().map(|s| s.deflection_ratio).fold(0.0, f64::max);
-    if max_defl > scene.limits.deflection_fraction {
-        warnings.push(format!(
-            "the elastic deflection reaches {:.2} % of a link's length (limit {:.2} %): the linear theory assumes small deformations",
-            100.0 * max_defl,
-            100.0 * scene.limits.deflection_fraction
-        ));
-    }
-    if let Some(yield_strain) = scene.material.yield_strain {
-        let peak = result
-            .samples
-            .iter()
-            .flat_map(|s| s.strains.iter().map(|(b, a)| b.abs() + a.abs()))
-            .fold(0.0, f64::max);
-        if peak > yield_strain {
-            warnings.push(format!("the strain reaches {peak:.3e}, above the yield strain {yield_strain:.3e} of the scene"));
-        }
-    }
+    let warnings = ked_runtime::checks::run_warnings(&scene, &sys, &result);
     let name = ked_runtime::simulate::integrator_name(&scene.integrator);
     let info = ked_runtime::outputs::RunInfo {
         scene_file: &file,
@@ -621,7 +826,7 @@ fn run_scene(
         integrator: &name,
         warnings: warnings.clone(),
     };
-    ked_runtime::outputs::write_all(out, &sys, &result, &info)?;
+    ked_runtime::outputs::write_all(out, &sys, &result, &info).map_err(io_failure)?;
     for w in &warnings {
         eprintln!("ked: warning: {w}");
     }
@@ -643,14 +848,16 @@ fn run_scene(
     Ok(ExitCode::SUCCESS)
 }
 
-fn modes(path: &std::path::Path, out: &std::path::Path, step_deg: f64, count: usize) -> Result<ExitCode, String> {
-    if !(step_deg > 0.0 && step_deg <= 360.0) || count == 0 {
-        return Err(format!("--step-deg must be in (0, 360] and --count at least 1 (got {step_deg}, {count})"));
+fn modes(path: &std::path::Path, out: &std::path::Path, step_deg: f64, count: usize) -> Result<ExitCode, Failure> {
+    if count == 0 || count > 64 {
+        return Err(input(format!("--count {count}: must be 1 to 64")));
     }
     let file = path.display().to_string();
-    let scene = ked_runtime::scene::Scene::load(path).map_err(|e| e.to_string())?;
-    let result = ked_runtime::modes::modes(&scene, step_deg, count).map_err(|e| format!("{file}: {e}"))?;
-    ked_runtime::modes::write(out, &result, &file, &scene)?;
+    let scene = ked_runtime::scene::Scene::load(path)?;
+    check_step("--step-deg", step_deg, || ked_runtime::modes::modes(&scene, 120.0, count).is_ok())?;
+    ked_runtime::output_dir::check(out, &[path])?;
+    let result = ked_runtime::modes::modes(&scene, step_deg, count).map_err(|e| model_failure(e).in_file(&file))?;
+    ked_runtime::modes::write(out, &result, &file, &scene).map_err(io_failure)?;
     print!("{}", ked_runtime::modes::summary_md(&result, &file, &scene));
     println!("\nresults in {}", out.display());
     Ok(ExitCode::SUCCESS)
@@ -663,28 +870,32 @@ fn study(
     repeats: usize,
     threads: Option<usize>,
     elements: Option<Vec<usize>>,
-) -> Result<ExitCode, String> {
+) -> Result<ExitCode, Failure> {
     use ked_runtime::study::{Plan, TARGETS};
-    if repeats < 3 {
-        return Err(format!("--repeats must be at least 3 for a median (got {repeats})"));
+    if !(3..=100).contains(&repeats) {
+        return Err(input(format!("--repeats must be 3 to 100 for a median (got {repeats})")));
+    }
+    if threads.is_some_and(|t| t == 0 || t > 256) {
+        return Err(input(format!("--threads must be 1 to 256 (got {threads:?})")));
     }
     let file = path.display().to_string();
-    let scene = ked_runtime::scene::Scene::load(path).map_err(|e| e.to_string())?;
-    let mut sys = ked_runtime::simulate::System::new(&scene).map_err(|e| format!("{file}: {e}"))?;
-    ked_runtime::simulate::check_stiffness(&mut sys, 72).map_err(|e| format!("{file}: {e}"))?;
+    let scene = ked_runtime::scene::Scene::load(path)?;
+    ked_runtime::output_dir::check(out, &[path])?;
+    let mut sys = ked_runtime::simulate::System::new(&scene).map_err(|e| Failure::from(e).in_file(&file))?;
+    ked_runtime::simulate::check_stiffness(&mut sys, 72).map_err(|e| Failure::from(e).in_file(&file))?;
     let mut plan = Plan { repeats, ..Plan::new(quick) };
     if let Some(e) = elements {
-        if e.is_empty() || e.iter().any(|&n| n == 0 || n > 64) {
-            return Err(format!("--elements: each count must be 1 to 64 (got {e:?})"));
+        if e.is_empty() || e.len() > 16 || e.iter().any(|&n| n == 0 || n > 64) {
+            return Err(input(format!("--elements: up to 16 counts, each 1 to 64 (got {e:?})")));
         }
         plan.reference_elements = *e.iter().max().expect("not empty");
         plan.elements = e;
     }
     let bar = indicatif::ProgressBar::new(0);
     bar.set_style(indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} runs").unwrap());
-    let result = ked_runtime::study::study(&scene, plan, threads, &bar)?;
+    let result = ked_runtime::study::study(&scene, plan, threads, &bar).map_err(|e| model_failure(e).in_file(&file))?;
     bar.finish_and_clear();
-    result.write(out, &file, &scene)?;
+    result.write(out, &file, &scene).map_err(io_failure)?;
     print!("{}", result.markdown(&file, &scene));
     println!();
     for t in TARGETS {

@@ -148,7 +148,9 @@ pub fn run(args: &SynthArgs) -> Result<String, String> {
         let text = scene_file::scene_text(&synthesis.designs[0], &request, &template)?;
         // Check what we write before writing it.
         Scene::parse(&text, &path.display().to_string()).map_err(|e| e.to_string())?;
-        std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+        // Never over a file ked did not write, nor the template, nor through a link.
+        let inputs: Vec<&std::path::Path> = args.template.iter().map(|t| t.as_path()).collect();
+        crate::output_dir::write_file(path, text.as_bytes(), &inputs)?;
         let _ = writeln!(out, "scene written to {}", path.display());
     }
     Ok(out)
@@ -166,6 +168,7 @@ fn charts(args: &SynthArgs, bounds: TransmissionBounds, dir: &std::path::Path) -
     let fig2 = chart::case_one_chart(phi4.to_radians(), &b(&[30.0, 40.0, 50.0]), bounds);
     let theta3s: Vec<f64> = [10.0, 20.0, 30.0, 40.0, 50.0].iter().map(|d| theta1 + d).filter(|t| *t < 180.0).collect();
     let fig3 = chart::case_two_chart(theta1.to_radians(), &b(&theta3s), bounds);
+    crate::output_dir::check(dir, &[])?;
     let out = crate::outputs::AtomicDir::new(dir)?;
     out.write("fig2.svg", fig2.figure.to_svg().as_bytes())?;
     out.write("fig2.csv", fig2.csv().as_bytes())?;
