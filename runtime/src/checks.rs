@@ -316,7 +316,9 @@ mod tests {
         for (a, b, e) in [(12.0, 10.0, 0.0), (7.0, 10.0, 4.0), (7.0, 10.0, -4.0), (30.0, 10.0, 5.0)] {
             let m = slider_crank(a, b, e);
             let err = full_turn(&m).unwrap_err();
-            let RunError::CannotTurn { from_deg, to_deg, .. } = err else { panic!("{err}") };
+            let RunError::CannotTurn { from_deg, to_deg, .. } = err else {
+                panic!("{err}")
+            };
             assert!(err.to_string().contains("cannot turn through a full revolution"), "{err}");
             assert!(from_deg < to_deg && to_deg - from_deg < 360.0, "{from_deg} {to_deg}");
             for edge in [from_deg, to_deg] {
@@ -325,7 +327,10 @@ mod tests {
                 assert!(!closes(&m, inside), "{a} {b} {e}: fails just inside {edge}");
             }
         }
-        assert!(matches!(full_turn(&slider_crank(3.0, 10.0, 7.0)), Err(RunError::Kinematics(KinematicsError::DeadCentre { .. }))));
+        assert!(matches!(
+            full_turn(&slider_crank(3.0, 10.0, 7.0)),
+            Err(RunError::Kinematics(KinematicsError::DeadCentre { .. }))
+        ));
         let scene = include_str!("../scenes/slider-crank.toml").replace("crank = \"7 in\"", "crank = \"12 in\"");
         let scene = Scene::parse(&scene, "s").unwrap();
         let e = crate::simulate::System::new(&scene).err().expect("refused").to_string();

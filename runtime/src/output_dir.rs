@@ -156,7 +156,11 @@ fn clean_stale(parent: &Path, name: &str) {
             if pid.parse::<u32>().is_ok_and(|p| !pid_alive(p)) {
                 remove_path(&path);
             }
-        } else if file == old || file.strip_prefix(&format!("{old}-")).is_some_and(|p| p.parse::<u32>().is_ok_and(|p| !pid_alive(p))) {
+        } else if file == old
+            || file
+                .strip_prefix(&format!("{old}-"))
+                .is_some_and(|p| p.parse::<u32>().is_ok_and(|p| !pid_alive(p)))
+        {
             if target.symlink_metadata().is_err() {
                 let _ = std::fs::rename(&path, &target);
             } else {
@@ -215,7 +219,11 @@ fn check_owned(target: &Path) -> Result<(), OutputError> {
             format!(
                 "exists and is not an output of ked (no {MANIFEST}); it holds {}{}",
                 shown.join(", "),
-                if entries.len() > 3 { format!(" and {} more", entries.len() - 3) } else { String::new() }
+                if entries.len() > 3 {
+                    format!(" and {} more", entries.len() - 3)
+                } else {
+                    String::new()
+                }
             ),
             REMEDY_DIR,
         ));
@@ -249,8 +257,20 @@ pub fn check(target: &Path, inputs: &[&Path]) -> Result<(), OutputError> {
     let (parent, name) = split(target)?;
     match parent.metadata() {
         Ok(m) if m.is_dir() => {}
-        Ok(_) => return Err(refused(target, format!("{} is not a directory", parent.display()), "give an --out whose parent directory exists")),
-        Err(_) => return Err(refused(target, format!("the parent directory {} does not exist", parent.display()), "create it first, or give another --out")),
+        Ok(_) => {
+            return Err(refused(
+                target,
+                format!("{} is not a directory", parent.display()),
+                "give an --out whose parent directory exists",
+            ))
+        }
+        Err(_) => {
+            return Err(refused(
+                target,
+                format!("the parent directory {} does not exist", parent.display()),
+                "create it first, or give another --out",
+            ))
+        }
     }
     let abs = absolute(target).ok_or_else(|| refused(target, "cannot be resolved", "give another --out"))?;
     if abs.components().any(|c| c.as_os_str() == ".git") {
@@ -308,7 +328,10 @@ impl Lock {
                     if started.elapsed().as_secs() >= 30 {
                         return Err(refused(
                             &parent.join(name),
-                            format!("another ked process ({}) has been replacing it for 30 s", holder.map_or("?".into(), |p| p.to_string())),
+                            format!(
+                                "another ked process ({}) has been replacing it for 30 s",
+                                holder.map_or("?".into(), |p| p.to_string())
+                            ),
                             &format!("wait for it, or remove {} if no ked is running", path.display()),
                         ));
                     }
@@ -495,7 +518,10 @@ mod tests {
         std::fs::create_dir(&target).unwrap();
         std::fs::write(target.join("thesis.md"), "mine").unwrap();
         let e = write(&target, &[("a.csv", "1")]).unwrap_err().to_string();
-        assert!(e.contains("notes") && e.contains("not an output of ked") && e.contains("thesis.md") && e.contains("--out"), "{e}");
+        assert!(
+            e.contains("notes") && e.contains("not an output of ked") && e.contains("thesis.md") && e.contains("--out"),
+            "{e}"
+        );
         assert_eq!(std::fs::read_to_string(target.join("thesis.md")).unwrap(), "mine");
         assert_eq!(std::fs::read_dir(&base).unwrap().count(), 1, "nothing beside it");
         let _ = std::fs::remove_dir_all(&base);
@@ -579,7 +605,10 @@ mod tests {
         write_file(&f, b"# Written by `ked synth`\n2", &[]).unwrap();
         let user = base.join("user.toml");
         std::fs::write(&user, "mine").unwrap();
-        assert!(write_file(&user, b"# Written by `ked synth`\n", &[]).unwrap_err().to_string().contains("not written by ked"));
+        assert!(write_file(&user, b"# Written by `ked synth`\n", &[])
+            .unwrap_err()
+            .to_string()
+            .contains("not written by ked"));
         assert!(write_file(&f, b"# Written by `ked synth`\n", &[&f]).unwrap_err().to_string().contains("input"));
         std::os::unix::fs::symlink(&user, base.join("link.toml")).unwrap();
         assert!(write_file(&base.join("link.toml"), b"# Written by `ked synth`\n", &[]).is_err());

@@ -60,15 +60,20 @@ pub fn transient(sys: &mut System, integrator: &mut dyn Integrator, duration: f6
     for k in 0..=steps {
         let s = sample(sys, &state)?;
         let what = crate::simulate::divergence(sys, state.t, &state.x, None).err().or_else(|| {
-            s.tip.iter().zip(&bound).zip(&sys.model.links).find(|((w, b), _)| !(w.abs() <= **b)).map(|((w, _), l)| {
-                format!(
-                    "the tip deflection of the {} reaches {} m, beyond {} times its length {} m",
-                    l.name,
-                    crate::short_number(*w),
-                    crate::simulate::DIVERGENCE_DEFLECTION,
-                    crate::short_number(l.length)
-                )
-            })
+            s.tip
+                .iter()
+                .zip(&bound)
+                .zip(&sys.model.links)
+                .find(|((w, b), _)| !(w.abs() <= **b))
+                .map(|((w, _), l)| {
+                    format!(
+                        "the tip deflection of the {} reaches {} m, beyond {} times its length {} m",
+                        l.name,
+                        crate::short_number(*w),
+                        crate::simulate::DIVERGENCE_DEFLECTION,
+                        crate::short_number(l.length)
+                    )
+                })
         });
         if let Some(what) = what {
             return Err(RunError::Diverged {
@@ -127,14 +132,16 @@ pub struct TransientSummary {
 pub fn write_transient(scene: &crate::scene::Scene, duration: f64, out: &std::path::Path) -> Result<TransientSummary, TransientError> {
     use std::fmt::Write as _;
     if !(duration.is_finite() && duration > 0.0) {
-        return Err(TransientError::Argument(format!("--duration = {duration:?}: must be a positive number of seconds")));
+        return Err(TransientError::Argument(format!(
+            "--duration = {duration:?}: must be a positive number of seconds"
+        )));
     }
     // Before any work: the steps the duration asks for (from the scene alone).
     let dt = scene.integrator.step_deg.to_radians() / scene.drive.speed.0.abs();
     let steps_f = (duration / dt).round();
     if !(steps_f <= MAX_TRANSIENT_STEPS as f64) {
         return Err(TransientError::Argument(format!(
-            "--duration = {duration} s at {dt:e} s a step is {steps_f:e} steps (at most {MAX_TRANSIENT_STEPS:e}): shorten it or raise integrator.step_deg"
+            "--duration = {duration:e} s at {dt:e} s a step is {steps_f:e} steps (at most {MAX_TRANSIENT_STEPS:e}): shorten it or raise integrator.step_deg"
         )));
     }
     let mut sys = System::new(scene)?;

@@ -86,13 +86,38 @@ const CASES: &[(&str, &str, &str, &[&str])] = &[
     ("step larger than the run", "step_deg =", "step_deg = 720", &["integrator.step_deg", "720"]),
     ("unknown element", "element =", "element = \"nonic\"", &["model.element", "nonic"]),
     // Issue 11: units checked by dimension, arrays of the wrong length, hostile values.
-    ("mass for a length", "crank =", "crank = \"7 kg\"", &["mechanism.crank", "'7 kg'", "mass", "a length"]),
+    (
+        "mass for a length",
+        "crank =",
+        "crank = \"7 kg\"",
+        &["mechanism.crank", "'7 kg'", "mass", "a length"],
+    ),
     ("pressure for a density", "density =", "density = \"1 psi\"", &["'1 psi'", "a density"]),
     ("bool for a length", "crank =", "crank = true", &["mechanism.crank", "boolean", "a length"]),
-    ("three damping frequencies", "damping_band =", "damping_band = [\"75 Hz\", \"400 Hz\", \"9 Hz\"]", &["exactly two"]),
-    ("huge start angle", "speed =", "speed = \"373 rpm\"\nstart_angle = 1e20", &["drive.start_angle", "one revolution"]),
-    ("step of a whole revolution", "step_deg =", "step_deg = 360", &["integrator.step_deg", "resolve"]),
-    ("one revolution at most", "max_revolutions =", "max_revolutions = 1", &["run.max_revolutions", "two successive"]),
+    (
+        "three damping frequencies",
+        "damping_band =",
+        "damping_band = [\"75 Hz\", \"400 Hz\", \"9 Hz\"]",
+        &["exactly two"],
+    ),
+    (
+        "huge start angle",
+        "speed =",
+        "speed = \"373 rpm\"\nstart_angle = 1e20",
+        &["drive.start_angle", "one revolution"],
+    ),
+    (
+        "step of a whole revolution",
+        "step_deg =",
+        "step_deg = 360",
+        &["integrator.step_deg", "resolve"],
+    ),
+    (
+        "one revolution at most",
+        "max_revolutions =",
+        "max_revolutions = 1",
+        &["run.max_revolutions", "two successive"],
+    ),
 ];
 
 #[test]
@@ -338,7 +363,10 @@ fn issue11_a_foreign_file_in_every_command_s_output_directory_survives_and_the_c
         let o = ked(&refs, &dir);
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(7), "{args:?}: {stderr}");
-        assert!(stderr.contains("results") && stderr.contains("notes.md") && stderr.contains("--out"), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("results") && stderr.contains("notes.md") && stderr.contains("--out"),
+            "{args:?}: {stderr}"
+        );
         assert!(o.stdout.is_empty(), "{args:?} computed before refusing: {}", String::from_utf8_lossy(&o.stdout));
         assert_eq!(std::fs::read_to_string(out.join("notes.md")).unwrap(), "my notes");
         assert_eq!(std::fs::read_dir(&out).unwrap().count(), 1);
@@ -352,7 +380,10 @@ fn issue11_every_command_reruns_onto_its_own_output() {
     let dir = temp_dir("rerun");
     for (i, args) in writing_commands(&dir.join("out")).into_iter().enumerate() {
         let out = dir.join(format!("out{i}"));
-        let args: Vec<std::ffi::OsString> = args.into_iter().map(|a| if a == dir.join("out").as_os_str() { out.clone().into() } else { a }).collect();
+        let args: Vec<std::ffi::OsString> = args
+            .into_iter()
+            .map(|a| if a == dir.join("out").as_os_str() { out.clone().into() } else { a })
+            .collect();
         let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
         for pass in 0..2 {
             let o = ked(&refs, &dir);
@@ -360,7 +391,10 @@ fn issue11_every_command_reruns_onto_its_own_output() {
             assert!(out.join("ked-manifest.json").is_file(), "{args:?}");
         }
     }
-    let left: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let left: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     assert!(left.iter().all(|n| n.starts_with("out")), "{left:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -452,7 +486,11 @@ fn issue11_a_killed_run_leaves_the_earlier_output_byte_identical_and_no_temporar
     let before = snapshot(&dir);
     // A run that cannot finish soon: no steady state is ever close enough.
     let slow = dir.join("slow.toml");
-    std::fs::write(&slow, edited("steady_tolerance", "steady_tolerance = 1e-300").replace("max_revolutions = 200", "max_revolutions = 100000")).unwrap();
+    std::fs::write(
+        &slow,
+        edited("steady_tolerance", "steady_tolerance = 1e-300").replace("max_revolutions = 200", "max_revolutions = 100000"),
+    )
+    .unwrap();
     for signal in ["TERM", "INT"] {
         let child = Command::new(env!("CARGO_BIN_EXE_ked"))
             .args([os("run"), slow.as_os_str(), os("--out"), out.as_os_str(), os("--quiet")])
@@ -467,7 +505,10 @@ fn issue11_a_killed_run_leaves_the_earlier_output_byte_identical_and_no_temporar
         let mut after = snapshot(&dir);
         after.retain(|(p, _)| p != &slow);
         assert_eq!(after, before, "SIG{signal}: the earlier output changed or a temporary was left");
-        let names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        let names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
         assert!(names.iter().all(|n| !n.starts_with('.')), "SIG{signal}: {names:?}");
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -530,7 +571,10 @@ fn issue11_each_exit_code_is_distinct_and_documented() {
     };
     let help = String::from_utf8_lossy(&ked(&[os("--help")], &dir).stdout).into_owned();
     for code in ["0 ", "1 ", "2 ", "3 ", "4 ", "5 ", "6 ", "7 ", "130 "] {
-        assert!(help.lines().any(|l| l.trim_start().starts_with(code)), "--help does not document {code}: {help}");
+        assert!(
+            help.lines().any(|l| l.trim_start().starts_with(code)),
+            "--help does not document {code}: {help}"
+        );
     }
     assert_eq!(run(&write("ok.toml", THESIS), "ok").0, Some(0));
     assert_eq!(run(&write("bad.toml", &edited("crank =", "crank = \"7 kg\"")), "o2").0, Some(2));
@@ -546,7 +590,9 @@ fn issue11_each_exit_code_is_distinct_and_documented() {
     std::fs::write(dir.join("full/x"), "x").unwrap();
     assert_eq!(run(&dir.join("ok.toml"), "full").0, Some(7));
     // 5: the spin-up beam with 8 elements diverges under Newmark at the bundled 3.6°.
-    let kane = std::fs::read_to_string(scene_path("kane-spin-up.toml")).unwrap().replace("elements_per_link = 4", "elements_per_link = 8");
+    let kane = std::fs::read_to_string(scene_path("kane-spin-up.toml"))
+        .unwrap()
+        .replace("elements_per_link = 4", "elements_per_link = 8");
     let kane = write("kane8.toml", &kane);
     let o = ked(&[os("transient"), kane.as_os_str(), os("--duration"), os("30"), os("--out"), os("o5")], &dir);
     let stderr = String::from_utf8_lossy(&o.stderr);
@@ -560,13 +606,18 @@ fn issue11_each_exit_code_is_distinct_and_documented() {
 
 #[test]
 fn issue11_a_slider_crank_that_cannot_turn_is_refused_before_the_run() {
-    let text = std::fs::read_to_string(scene_path("slider-crank.toml")).unwrap().replace("rod = \"10 in\"", "rod = \"5 in\"");
+    let text = std::fs::read_to_string(scene_path("slider-crank.toml"))
+        .unwrap()
+        .replace("rod = \"10 in\"", "rod = \"5 in\"");
     let dir = temp_dir("slider");
     std::fs::write(dir.join("s.toml"), text).unwrap();
     let o = ked(&[os("run"), os("s.toml"), os("--out"), os("out"), os("--quiet")], &dir);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(3), "{stderr}");
-    assert!(stderr.contains("slider-crank") && stderr.contains("cannot turn through a full revolution"), "{stderr}");
+    assert!(
+        stderr.contains("slider-crank") && stderr.contains("cannot turn through a full revolution"),
+        "{stderr}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

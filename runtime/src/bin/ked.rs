@@ -83,7 +83,7 @@ impl From<ked_runtime::simulate::RunError> for Failure {
     fn from(e: ked_runtime::simulate::RunError) -> Failure {
         use ked_runtime::simulate::RunError;
         let code = match &e {
-            RunError::Scene(s) => return Failure::from_scene_ref(s, e.to_string()),
+            RunError::Scene(_) => exit::BAD_INPUT,
             RunError::NotSteady { .. } => exit::NOT_STEADY,
             RunError::Integration { .. } | RunError::Diverged { .. } => exit::DIVERGED,
             _ => exit::MODEL,
@@ -93,13 +93,6 @@ impl From<ked_runtime::simulate::RunError> for Failure {
 }
 
 impl Failure {
-    fn from_scene_ref(_: &ked_runtime::scene::SceneError, message: String) -> Failure {
-        Failure {
-            code: exit::BAD_INPUT,
-            message,
-        }
-    }
-
     /// The same failure with the scene file's name in front.
     fn in_file(mut self, file: &str) -> Failure {
         if !self.message.starts_with(file) {

@@ -70,7 +70,7 @@ fn length_unit(text: &str) -> (String, f64) {
 
 /// Runs `ked synth`; returns the report to print.
 pub fn run(args: &SynthArgs) -> Result<String, String> {
-    let ground = parse_quantity(&args.ground).map_err(|e| format!("--ground: {e}"))?;
+    let ground = crate::units::parse(&args.ground, &crate::units::LENGTH).map_err(|e| format!("--ground: {e}"))?;
     let bounds = bounds(&args.mu_bounds)?;
     if let Some(dir) = &args.chart_dir {
         return charts(args, bounds, dir);
