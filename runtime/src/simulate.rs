@@ -80,7 +80,7 @@ pub fn divergence(sys: &System, t: f64, x: &DVector<f64>, deflection_ratio: Opti
         return Err(format!("the DOF {label} is {} at t = {t} s", x[i]));
     }
     if let Some(r) = deflection_ratio {
-        if !(r <= DIVERGENCE_DEFLECTION) {
+        if r.is_nan() || r > DIVERGENCE_DEFLECTION {
             return Err(format!(
                 "an elastic deflection reaches {} times its link's length (bound {DIVERGENCE_DEFLECTION})",
                 crate::short_number((r * 1e3).round() / 1e3)

@@ -64,7 +64,7 @@ pub fn transient(sys: &mut System, integrator: &mut dyn Integrator, duration: f6
                 .iter()
                 .zip(&bound)
                 .zip(&sys.model.links)
-                .find(|((w, b), _)| !(w.abs() <= **b))
+                .find(|((w, b), _)| !w.is_finite() || w.abs() > **b)
                 .map(|((w, _), l)| {
                     format!(
                         "the tip deflection of the {} reaches {} m, beyond {} times its length {} m",
@@ -139,7 +139,7 @@ pub fn write_transient(scene: &crate::scene::Scene, duration: f64, out: &std::pa
     // Before any work: the steps the duration asks for (from the scene alone).
     let dt = scene.integrator.step_deg.to_radians() / scene.drive.speed.0.abs();
     let steps_f = (duration / dt).round();
-    if !(steps_f <= MAX_TRANSIENT_STEPS as f64) {
+    if steps_f.is_nan() || steps_f > MAX_TRANSIENT_STEPS as f64 {
         return Err(TransientError::Argument(format!(
             "--duration = {duration:e} s at {dt:e} s a step is {steps_f:e} steps (at most {MAX_TRANSIENT_STEPS:e}): shorten it or raise integrator.step_deg"
         )));

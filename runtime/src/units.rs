@@ -238,6 +238,8 @@ mod tests {
     /// significant digits; the table's own factors come from the exact definitions (the inch,
     /// the pound, standard gravity), so they agree to the rounding of NIST's last digit.
     #[test]
+    // NIST's printed 6.283185 for Hz is the point here, not an approximation of τ.
+    #[allow(clippy::approx_constant)]
     fn issue11_every_unit_matches_nist_and_has_its_dimension() {
         let nist: &[(&str, f64, Dim)] = &[
             ("in", 2.54e-2, LENGTH_D),

@@ -330,7 +330,7 @@ fn writing_commands(out: &Path) -> Vec<Vec<std::ffi::OsString>> {
     let thesis = scene_path("hossne-fourbar.toml").into_os_string();
     let kane = scene_path("kane-spin-up.toml").into_os_string();
     let out = out.as_os_str().to_os_string();
-    let v = |a: &[&str]| a.iter().map(|s| std::ffi::OsString::from(s)).collect::<Vec<_>>();
+    let v = |a: &[&str]| a.iter().map(std::ffi::OsString::from).collect::<Vec<_>>();
     let with = |mut a: Vec<std::ffi::OsString>, scene: &std::ffi::OsString, flag: &str| {
         a.insert(1, scene.clone());
         a.push(flag.into());
