@@ -499,6 +499,24 @@ fn kane_spin_up_beam_stays_bounded_only_with_geometric_stiffening() {
         "dynamic response departs from the quasi-static one by {rel_diff:.3} of its peak"
     );
     assert!(after < peak, "after the ramp the tip only swings about the straight beam: {after} vs {peak}");
-    let (peak_off, _, _, _) = kane(false);
-    assert!(peak_off > 1e3 * peak, "without stiffening the deflection diverges: {peak_off:e} vs {peak:e}");
+    // Without stiffening the deflection grows without bound: the run stops as diverged once
+    // the tip passes the link's length (issue 11: divergence is an error, not a result),
+    // some 17 times the stiffened peak, after θ̇ has passed ω₀ (t = 9.2 s of the ramp).
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../runtime/scenes/kane-spin-up.toml");
+    let sc = Scene::load(std::path::Path::new(path)).unwrap();
+    let mut sys = System::new(&sc).unwrap();
+    sys.terms.geometric_stiffness = false;
+    let mut integ = Newmark::average_acceleration(sys.dofs());
+    let dt = 2.0 * PI / 6.0 / (360.0 / sc.integrator.step_deg);
+    let err = ked_runtime::transient::transient(&mut sys, &mut integ, 30.0, dt, 1).unwrap_err();
+    let ked_runtime::simulate::RunError::Diverged { time, ref what, .. } = err else {
+        panic!("without stiffening: {err}")
+    };
+    // ω₀ = 3.80 rad/s is passed where θ̇(t) = (6/15)(t − (15/2π) sin(2πt/15)) = 3.80.
+    let passed = bisect(|t| 0.4 * (t - 15.0 / (2.0 * PI) * (2.0 * PI * t / 15.0).sin()) - 3.80, 0.0, 15.0);
+    assert!(
+        time > passed && what.contains("tip deflection"),
+        "diverged at {time} s (ω₀ passed at {passed} s): {what}"
+    );
+    assert!(LENGTH > 10.0 * peak, "the stiffened peak {peak} is far below the bound");
 }
