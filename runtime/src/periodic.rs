@@ -926,7 +926,7 @@ pub fn stability_svg(rows: &[StabilityRow], title: &str) -> String {
 }
 
 /// Writes `stability.csv` and `stability.svg` into `dir`, atomically.
-pub fn write_stability(dir: &std::path::Path, rows: &[StabilityRow], title: &str) -> Result<(), String> {
+pub fn write_stability(dir: &std::path::Path, rows: &[StabilityRow], title: &str) -> Result<(), crate::output_dir::OutputError> {
     let out = crate::outputs::AtomicDir::new(dir)?;
     out.write("stability.csv", stability_csv(rows).as_bytes())?;
     out.write("stability.svg", stability_svg(rows, title).as_bytes())?;
