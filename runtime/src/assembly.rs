@@ -596,7 +596,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Global (U, V, w', …) per node to local (u, w, w', …): s = Tᵀ S.
-fn to_local(g: &[f64], per_node: usize, c: f64, s: f64) -> [f64; 10] {
+pub(crate) fn to_local(g: &[f64], per_node: usize, c: f64, s: f64) -> [f64; 10] {
     let mut out = [0.0; 10];
     out[..g.len()].copy_from_slice(g);
     for node in 0..2 {

@@ -4,13 +4,14 @@
 
 pub mod assembly;
 pub mod axial_force;
-pub mod chart;
 pub mod checks;
 pub mod constraints;
 pub mod effects;
 pub mod integrators;
 pub mod inverse_dynamics;
 pub mod kinematics;
+pub mod link_field;
+pub mod mechanism_svg;
 pub mod modes;
 pub mod outputs;
 pub mod plot;
@@ -21,6 +22,7 @@ pub mod simulate;
 pub mod study;
 pub mod synthesis;
 pub mod transient;
+pub mod vtk;
 
 /// A number as a message shows it: the shortest text that reads back to it (`1e-200`, not
 /// two hundred zeros; `0.1778`, not `0.17779999999999999`), whole numbers without a decimal

@@ -27,10 +27,10 @@ use std::fmt::Write as _;
 use nalgebra::{DMatrix, DVector};
 
 use crate::assembly::{with_kernels, Kind, Model};
-use crate::chart::{Chart, Series, Stroke};
 use crate::integrators::{Dynamics, LinearSystem, State};
 use crate::kinematics::AnyDrive;
 use crate::outputs::AtomicDir;
+use crate::plot::{Figure, Panel, Scale, Series, Stroke};
 use crate::scene::Scene;
 use crate::simulate::{RunError, System};
 
@@ -423,28 +423,91 @@ pub fn modes_svg(r: &ModesResult, title: &str) -> String {
                 .collect();
             let stroke = if variant == Variant::Dynamic { Stroke::Solid } else { Stroke::Dashed };
             series.push(Series {
-                name: format!("mode {} ({})", j + 1, variant.name()),
+                label: format!("mode {} ({})", j + 1, variant.name()),
                 points,
                 stroke,
-                color: j,
+                colour: Some(j),
             });
         }
     }
-    Chart {
-        title: title.to_string(),
-        x_label: "crank angle (deg)".into(),
-        y_label: "natural frequency (Hz)".into(),
-        log_x: false,
-        log_y: true,
-        x_range: Some((0.0, 360.0)),
+    let panel = Panel {
+        ylabel: "natural frequency (Hz)".into(),
+        y_scale: Scale::Log,
         series,
+    };
+    Figure::against_crank(title, vec![panel]).to_svg()
+}
+
+/// The lowest `count` modes of the dynamic variant at each crank angle of `at_deg`, drawn as
+/// deformed linkages: `mode-<k>-at-<angle>deg.svg` per mode and angle, and with `vtk`
+/// `mode-<k>-at-<angle>deg.vtp` and a collection `shapes.pvd` (time: the index of the file).
+/// A shape is M-normalised, so its size is arbitrary: each drawing takes its own
+/// magnification ([`crate::mechanism_svg::default_magnify`]), stated on it, and colours its
+/// bending strain relative to its own largest.
+pub fn shape_files(scene: &Scene, at_deg: &[f64], count: usize, vtk: bool) -> Result<Vec<(String, Vec<u8>)>, ModesError> {
+    use crate::link_field::{field, largest_displacement, Frame, INTERIOR_STATIONS};
+    let mut an = Analyser::new(scene)?;
+    let mut files = Vec::new();
+    let mut index = Vec::new();
+    for &deg in at_deg {
+        if !deg.is_finite() {
+            return Err(ModesError::Model {
+                crank_deg: deg,
+                message: "--shapes-at: a crank angle must be a finite number of degrees".into(),
+            });
+        }
+        let sample = an.sample(deg, Variant::Dynamic, count)?;
+        let sys = &an.dynamic;
+        let d = sys.drive.steady();
+        let (_, states) = sys.states((deg.to_radians() - d.start_angle) / d.omega).map_err(RunError::from)?;
+        let names: Vec<&str> = sys.model.links.iter().map(|l| l.name).collect();
+        let longest = sys.model.links.iter().map(|l| l.length).fold(0.0, f64::max);
+        for (k, (shape, hz)) in sample.shapes.iter().zip(&sample.frequencies_hz).enumerate() {
+            let links = field(&sys.model, &states, shape, INTERIOR_STATIONS);
+            let frame = Frame {
+                crank_deg: deg,
+                time: 0.0,
+                links,
+            };
+            let magnify = crate::mechanism_svg::default_magnify(largest_displacement(std::slice::from_ref(&frame)), longest);
+            let stem = format!("mode-{}-at-{}deg", k + 1, crate::short_number(deg));
+            let title = format!(
+                "Mode {} at crank angle {}°: {hz:.2} Hz (dynamic stiffness), {}",
+                k + 1,
+                crate::short_number(deg),
+                scene.title
+            );
+            let svg = crate::mechanism_svg::still(
+                &title,
+                "shape M-normalised, drawn magnified; strain colours relative",
+                &names,
+                &frame.links,
+                magnify,
+            );
+            files.push((format!("{stem}.svg"), svg.into_bytes()));
+            if vtk {
+                files.push((format!("{stem}.vtp"), crate::vtk::poly_lines(&frame.links).into_bytes()));
+                index.push((index.len() as f64, format!("{stem}.vtp")));
+            }
+        }
     }
-    .svg()
+    if vtk {
+        files.push(("shapes.pvd".into(), crate::vtk::collection(&index).into_bytes()));
+    }
+    Ok(files)
 }
 
 /// Writes `modes.csv`, `shapes.csv`, `modes.svg` and `summary.md` into `dir`, atomically.
 pub fn write(dir: &std::path::Path, r: &ModesResult, scene_file: &str, scene: &Scene) -> Result<(), String> {
+    write_with(dir, r, scene_file, scene, &[])
+}
+
+/// [`write`] and the `extra` files (e.g. [`shape_files`]).
+pub fn write_with(dir: &std::path::Path, r: &ModesResult, scene_file: &str, scene: &Scene, extra: &[(String, Vec<u8>)]) -> Result<(), String> {
     let out = AtomicDir::new(dir)?;
+    for (name, bytes) in extra {
+        out.write(name, bytes)?;
+    }
     out.write("modes.csv", modes_csv(r).as_bytes())?;
     out.write("shapes.csv", shapes_csv(r).as_bytes())?;
     out.write("modes.svg", modes_svg(r, &format!("Natural frequencies: {}", scene.title)).as_bytes())?;

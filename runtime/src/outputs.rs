@@ -1,5 +1,7 @@
-//! Outputs of a run: CSV tables, SVG plots, `summary.json` and `report.md`, written into a
-//! temporary directory that replaces the target only when everything is written.
+//! Outputs of a run: CSV tables (among them `strain_field.csv`, the strain along every link),
+//! SVG plots (through [`crate::plot`]), the animation `mechanism.svg`, the VTK series when
+//! asked, `summary.json` and `report.md`, written into a temporary directory that replaces
+//! the target only when everything is written.
 
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -141,82 +143,6 @@ fn round(v: f64, digits: i32) -> f64 {
     (v * f).round() / f
 }
 
-/// An SVG line plot of one series against crank angle.
-pub fn svg_plot(title: &str, ylabel: &str, points: &[(f64, f64)]) -> String {
-    let (w, h, ml, mr, mt, mb) = (720.0, 400.0, 70.0, 20.0, 40.0, 50.0);
-    let (ylo, yhi) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
-    let (ylo, yhi) = if ylo < yhi { (ylo, yhi) } else { (ylo - 1.0, yhi + 1.0) };
-    let pad = 0.05 * (yhi - ylo);
-    let (ylo, yhi) = (ylo - pad, yhi + pad);
-    let px = |x: f64| ml + (w - ml - mr) * x / 360.0;
-    let py = |y: f64| mt + (h - mt - mb) * (yhi - y) / (yhi - ylo);
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"sans-serif\" font-size=\"12\">\n\
-         <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
-         <text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
-        w / 2.0,
-        escape(title)
-    );
-    for k in 0..=8 {
-        let x = 45.0 * k as f64;
-        let _ = writeln!(
-            s,
-            "<line x1=\"{0:.1}\" y1=\"{1:.1}\" x2=\"{0:.1}\" y2=\"{2:.1}\" stroke=\"#ddd\"/><text x=\"{0:.1}\" y=\"{3:.1}\" text-anchor=\"middle\">{4}</text>",
-            px(x),
-            mt,
-            h - mb,
-            h - mb + 16.0,
-            x
-        );
-    }
-    for k in 0..=6 {
-        let y = ylo + (yhi - ylo) * k as f64 / 6.0;
-        let _ = writeln!(
-            s,
-            "<line x1=\"{0:.1}\" y1=\"{1:.1}\" x2=\"{2:.1}\" y2=\"{1:.1}\" stroke=\"#ddd\"/><text x=\"{3:.1}\" y=\"{4:.1}\" text-anchor=\"end\">{5:.1}</text>",
-            ml,
-            py(y),
-            w - mr,
-            ml - 6.0,
-            py(y) + 4.0,
-            y
-        );
-    }
-    if ylo < 0.0 && yhi > 0.0 {
-        let _ = writeln!(
-            s,
-            "<line x1=\"{0:.1}\" y1=\"{1:.1}\" x2=\"{2:.1}\" y2=\"{1:.1}\" stroke=\"#888\"/>",
-            ml,
-            py(0.0),
-            w - mr
-        );
-    }
-    let _ = writeln!(
-        s,
-        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">crank angle (deg)</text>",
-        (ml + w - mr) / 2.0,
-        h - 12.0
-    );
-    let _ = writeln!(
-        s,
-        "<text transform=\"translate(16,{}) rotate(-90)\" text-anchor=\"middle\">{}</text>",
-        (mt + h - mb) / 2.0,
-        escape(ylabel)
-    );
-    let path: Vec<String> = points.iter().map(|(x, y)| format!("{:.2},{:.2}", px(*x), py(*y))).collect();
-    let _ = writeln!(
-        s,
-        "<polyline fill=\"none\" stroke=\"#1f5fbf\" stroke-width=\"1.5\" points=\"{}\"/>",
-        path.join(" ")
-    );
-    s.push_str("</svg>\n");
-    s
-}
-
-fn escape(t: &str) -> String {
-    t.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
-}
-
 /// What a finished run reports besides its tables.
 pub struct RunInfo<'a> {
     pub scene_file: &'a str,
@@ -288,31 +214,114 @@ pub fn summary_json(sys: &System, result: &RunResult, info: &RunInfo) -> serde_j
     })
 }
 
-/// Writes every output of a run into `dir`, atomically.
+/// The most steps of the VTK series: a revolution of more steps is subsampled evenly (every
+/// k-th step), so that a fine run does not write thousands of files.
+pub const VTK_MAX_STEPS: usize = 360;
+
+/// What a run draws besides its tables: the magnification of the animation (`None`: see
+/// [`crate::mechanism_svg::default_magnify`]) and whether to write the VTK series.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Visuals {
+    pub magnify: Option<f64>,
+    pub vtk: bool,
+}
+
+/// Writes every output of a run into `dir`, atomically, with the default [`Visuals`].
 pub fn write_all(dir: &Path, sys: &System, result: &RunResult, info: &RunInfo) -> Result<(), String> {
+    write_all_with(dir, sys, result, info, Visuals::default())
+}
+
+/// Writes every output of a run into `dir`, atomically.
+pub fn write_all_with(dir: &Path, sys: &System, result: &RunResult, info: &RunInfo, visuals: Visuals) -> Result<(), String> {
+    use crate::link_field::{frames, link_peaks, strain_field_csv, INTERIOR_STATIONS};
+    if let Some(m) = visuals.magnify {
+        if !(m.is_finite() && m > 0.0) {
+            return Err(format!("--magnify: {m} is not a positive finite factor"));
+        }
+    }
     let out = AtomicDir::new(dir)?;
+    let samples = sorted(result);
+    let field = frames(sys, samples.iter().copied(), INTERIOR_STATIONS).map_err(|e| e.to_string())?;
+    let peaks = link_peaks(&sys.model, &field);
     out.write("strains.csv", strains_csv(sys, result).as_bytes())?;
+    out.write("strain_field.csv", strain_field_csv(&sys.model, &field).as_bytes())?;
     out.write("joints.csv", joints_csv(sys, result).as_bytes())?;
     out.write("dofs.csv", dofs_csv(sys, result).as_bytes())?;
     out.write("crank.csv", crank_csv(sys, result).as_bytes())?;
     out.write("lengths.csv", crate::report::lengths_csv(sys, result).as_bytes())?;
     for (j, link) in sys.model.links.iter().enumerate() {
-        let pts: Vec<(f64, f64)> = sorted(result).iter().map(|s| (s.crank_deg, s.strains[j].0 * 1e6)).collect();
-        let svg = svg_plot(
-            &format!("Bending strain at the centre of the {} link", link.name),
-            "bending strain (microstrain)",
-            &pts,
-        );
-        out.write(&format!("strain-{}.svg", link.name), svg.as_bytes())?;
+        out.write(&format!("strain-{}.svg", link.name), strain_figure(link.name, j, &field).to_svg().as_bytes())?;
+    }
+    let names: Vec<&str> = sys.model.links.iter().map(|l| l.name).collect();
+    let longest = sys.model.links.iter().map(|l| l.length).fold(0.0, f64::max);
+    let magnify = visuals
+        .magnify
+        .unwrap_or_else(|| crate::mechanism_svg::default_magnify(crate::link_field::largest_displacement(&field), longest));
+    let shown: Vec<_> = crate::mechanism_svg::frame_indices(field.len(), crate::mechanism_svg::MAX_FRAMES)
+        .into_iter()
+        .map(|i| field[i].clone())
+        .collect();
+    let period = std::f64::consts::TAU / sys.drive.speed().abs();
+    let title = if info.scene.title.is_empty() { info.scene_file } else { &info.scene.title };
+    out.write(
+        "mechanism.svg",
+        crate::mechanism_svg::animation(title, &names, &shown, magnify, period).as_bytes(),
+    )?;
+    if visuals.vtk {
+        let t0 = field.iter().map(|f| f.time).fold(f64::INFINITY, f64::min);
+        let steps: Vec<(f64, &[Vec<crate::link_field::Station>])> = crate::mechanism_svg::frame_indices(field.len(), VTK_MAX_STEPS)
+            .into_iter()
+            .map(|i| (field[i].time - t0, field[i].links.as_slice()))
+            .collect();
+        for (name, text) in crate::vtk::series("mechanism", &steps) {
+            out.write(&name, text.as_bytes())?;
+        }
     }
     if let Some(csv) = forces_csv(sys, info.scene)? {
         out.write("forces.csv", &csv)?;
     }
-    let summary = summary_json(sys, result, info);
+    let mut summary = summary_json(sys, result, info);
+    summary["peak_strains_along_links"] = serde_json::json!({
+        "stations": format!("link ends, element nodes and {INTERIOR_STATIONS} equally spaced points inside each element"),
+        "links": peaks,
+    });
+    summary["mechanism_svg"] = serde_json::json!({ "magnify": magnify, "frames": shown.len() });
+    if visuals.vtk {
+        summary["vtk_steps"] = serde_json::json!(crate::mechanism_svg::frame_indices(field.len(), VTK_MAX_STEPS).len());
+    }
     let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     out.write("summary.json", text.as_bytes())?;
-    out.write("report.md", crate::report::report_md(sys, result, info).as_bytes())?;
+    out.write("report.md", crate::report::report_md_with(sys, result, info, Some(&peaks)).as_bytes())?;
     out.commit()
+}
+
+/// The bending strain of one link against crank angle: at midspan, and the largest and
+/// smallest over its stations.
+fn strain_figure(name: &str, link: usize, field: &[crate::link_field::Frame]) -> crate::plot::Figure {
+    use crate::plot::{Figure, Panel, Series};
+    let along = |f: &crate::link_field::Frame, pick: fn(f64, f64) -> f64| f.links[link].iter().map(|st| st.bending * 1e6).fold(f64::NAN, pick);
+    let mid = |f: &crate::link_field::Frame| {
+        let st = &f.links[link];
+        let half = 0.5 * st.last().map_or(0.0, |s| s.xi);
+        // The station at midspan (every link has one: the stations are symmetric).
+        st.iter()
+            .min_by(|a, b| (a.xi - half).abs().total_cmp(&(b.xi - half).abs()))
+            .map_or(f64::NAN, |s| s.bending * 1e6)
+    };
+    // The midspan last and dashed: where it is the extreme along the link, the lines coincide.
+    let series = vec![
+        Series::line("largest along the link", field.iter().map(|f| (f.crank_deg, along(f, f64::max))).collect()),
+        Series::line("smallest along the link", field.iter().map(|f| (f.crank_deg, along(f, f64::min))).collect()),
+        Series {
+            stroke: crate::plot::Stroke::Dashed,
+            colour: Some(6),
+            ..Series::line("midspan", field.iter().map(|f| (f.crank_deg, mid(f))).collect())
+        },
+    ];
+    Figure::against_crank(
+        format!("Bending strain of the {name} link"),
+        vec![Panel::linear("surface bending strain (microstrain)", series)],
+    )
 }
 
 /// `forces.csv`: rigid-body joint reactions and input torque of a four-bar every degree of

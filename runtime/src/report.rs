@@ -82,6 +82,11 @@ fn strain_at(result: &RunResult, link: usize, crank_deg: f64) -> f64 {
 
 /// `report.md`.
 pub fn report_md(sys: &System, result: &RunResult, info: &RunInfo) -> String {
+    report_md_with(sys, result, info, None)
+}
+
+/// `report.md`, with the peak strains over each link's stations when given.
+pub fn report_md_with(sys: &System, result: &RunResult, info: &RunInfo, along: Option<&[crate::link_field::LinkPeaks]>) -> String {
     let scene = info.scene;
     let rpm = scene.drive.speed.0 * 30.0 / std::f64::consts::PI;
     let mut md = String::new();
@@ -116,6 +121,32 @@ pub fn report_md(sys: &System, result: &RunResult, info: &RunInfo) -> String {
     let peaks = strain_peaks(sys, result);
     for (name, b, a) in &peaks {
         let _ = writeln!(md, "| {name} | {:.1} | {:.1} | {:.2} | {:.2} |", b.0, b.1, a.0, a.1);
+    }
+    if let Some(along) = along {
+        let _ = writeln!(
+            md,
+            "\n## Peak strains along the links (microstrain)\n\nOver every station of the steady revolution: the link ends, the element nodes and {} points \
+             inside each element (`strain_field.csv`); ξ is the distance from the link's start, m.\n",
+            crate::link_field::INTERIOR_STATIONS
+        );
+        let _ = writeln!(
+            md,
+            "| link | bending + | at ξ, crank | bending − | at ξ, crank | axial + | axial − |\n|---|---|---|---|---|---|---|"
+        );
+        for p in along {
+            let at = |e: &crate::link_field::Extreme| format!("{:.4} m, {:.1}°", e.xi_m, e.crank_deg);
+            let _ = writeln!(
+                md,
+                "| {} | {:.1} | {} | {:.1} | {} | {:.2} | {:.2} |",
+                p.link,
+                p.bending_max.value,
+                at(&p.bending_max),
+                p.bending_min.value,
+                at(&p.bending_min),
+                p.axial_max.value,
+                p.axial_min.value
+            );
+        }
     }
     buckling_section(&mut md, sys, result);
     let tables: Option<toml::Table> = THESIS_TABLES.parse().ok();

@@ -414,19 +414,13 @@ pub fn output_files(turn: &[TurnSample]) -> Result<Vec<(String, Vec<u8>)>, Strin
         }
     }
     let deg = |c: &CrankState| c.angle.to_degrees();
-    let torque = Figure {
-        title: "Input torque of the rigid four-bar (finite elements, eq 4.16)".into(),
-        xlabel: "crank angle (deg)".into(),
-        xrange: Some((0.0, 360.0)),
-        xstep: Some(45.0),
-        panels: vec![Panel {
-            ylabel: "torque on the crank (N·m)".into(),
-            series: vec![Series {
-                label: "T".into(),
-                points: turn.iter().map(|(c, _, s)| (deg(c), s.torque())).collect(),
-            }],
-        }],
-    };
+    let torque = Figure::against_crank(
+        "Input torque of the rigid four-bar (finite elements, eq 4.16)",
+        vec![Panel::linear(
+            "torque on the crank (N·m)",
+            vec![Series::line("T", turn.iter().map(|(c, _, s)| (deg(c), s.torque())).collect())],
+        )],
+    );
     let mut files = vec![
         ("forces.csv".to_string(), forces),
         ("nodes.csv".to_string(), nodes.into_bytes()),
@@ -434,22 +428,19 @@ pub fn output_files(turn: &[TurnSample]) -> Result<Vec<(String, Vec<u8>)>, Strin
     ];
     for (link, name) in LINK_NAMES.iter().enumerate() {
         let count = turn.first().map_or(0, |t| t.2.elements_per_link + 1);
-        let panel = |ylabel: &str, f: fn(&Load) -> f64| Panel {
-            ylabel: ylabel.to_string(),
-            series: (0..count)
-                .map(|i| Series {
-                    label: format!("ξ/L = {:.3}", i as f64 / (count - 1) as f64),
-                    points: turn.iter().map(|(c, links, s)| (deg(c), f(&s.along(link, links)[i].1))).collect(),
+        let panel = |ylabel: &str, f: fn(&Load) -> f64| {
+            let series = (0..count)
+                .map(|i| {
+                    let pts = turn.iter().map(|(c, links, s)| (deg(c), f(&s.along(link, links)[i].1))).collect();
+                    Series::line(format!("ξ/L = {:.3}", i as f64 / (count - 1) as f64), pts)
                 })
-                .collect(),
+                .collect();
+            Panel::linear(ylabel, series)
         };
-        let fig = Figure {
-            title: format!("Section loads along the {name} (load of the part beyond on the part before; global axes)"),
-            xlabel: "crank angle (deg)".into(),
-            xrange: Some((0.0, 360.0)),
-            xstep: Some(45.0),
-            panels: vec![panel("Fx (N)", |l| l.force[0]), panel("Fy (N)", |l| l.force[1]), panel("M (N·m)", |l| l.moment)],
-        };
+        let fig = Figure::against_crank(
+            format!("Section loads along the {name} (load of the part beyond on the part before; global axes)"),
+            vec![panel("Fx (N)", |l| l.force[0]), panel("Fy (N)", |l| l.force[1]), panel("M (N·m)", |l| l.moment)],
+        );
         files.push((format!("{name}.svg"), fig.to_svg().into_bytes()));
     }
     Ok(files)

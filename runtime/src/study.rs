@@ -34,10 +34,10 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use crate::assembly::Kind;
-use crate::chart::{Chart, Series, Stroke};
 use crate::integrators::{Dynamics, GeneralizedAlpha, Integrator, IntegratorError, Newmark, RungeKutta, RungeKuttaOptions, State, StepStats, VERNER_65};
 use crate::modes::{Analyser, Variant};
 use crate::outputs::AtomicDir;
+use crate::plot::{Figure, Panel, Scale, Series, Stroke};
 use crate::scene::{Axial, Scene};
 use crate::simulate::{run, System};
 
@@ -812,10 +812,10 @@ impl Study {
                 .collect();
             if !points.is_empty() {
                 series.push(Series {
-                    name: family.to_string(),
+                    label: family.to_string(),
                     points,
                     stroke: Stroke::Markers,
-                    color: c,
+                    colour: Some(c),
                 });
             }
         }
@@ -825,29 +825,29 @@ impl Study {
             .chain(series.iter().flat_map(|s| s.points.iter()))
             .fold((f64::INFINITY, 0.0f64), |(lo, hi), p| (lo.min(p.0), hi.max(p.0)));
         series.push(Series {
-            name: "Pareto front".into(),
+            label: "Pareto front".into(),
             points: front,
             stroke: Stroke::Solid,
-            color: 6,
+            colour: Some(6),
         });
         for (i, t) in TARGETS.iter().enumerate() {
             series.push(Series {
-                name: format!("{} % target", 100.0 * t),
+                label: format!("{} % target", 100.0 * t),
                 points: vec![(lo, *t), (hi, *t)],
                 stroke: Stroke::Dashed,
-                color: 3 + i,
+                colour: Some(3 + i),
             });
         }
-        Chart {
-            title: title.into(),
-            x_label: "median wall time per run (s)".into(),
-            y_label: "midspan bending strain error (relative)".into(),
-            log_x: true,
-            log_y: true,
-            x_range: None,
+        let panel = Panel {
+            ylabel: "midspan bending strain error (relative, 1)".into(),
+            y_scale: Scale::Log,
             series,
+        };
+        Figure {
+            x_scale: Scale::Log,
+            ..Figure::new(title, "median wall time per run (s)", vec![panel])
         }
-        .svg()
+        .to_svg()
     }
 
     /// `study.json`: what is needed to reproduce the study.

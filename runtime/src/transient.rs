@@ -132,35 +132,22 @@ pub fn write_transient(scene: &crate::scene::Scene, duration: f64, out: &std::pa
         peak_at_speed: peak_of(&at_speed),
     };
     use crate::plot::{Figure, Panel, Series};
+    let title = if scene.title.is_empty() { "Transient from rest" } else { &scene.title };
+    let tips = names
+        .iter()
+        .enumerate()
+        .map(|(j, n)| Series::line(*n, samples.iter().map(|s| (s.time, s.tip[j])).collect()));
+    let rate = Series::line("θ̇", samples.iter().map(|s| (s.time, s.rate)).collect());
     let figure = Figure {
-        title: if scene.title.is_empty() {
-            "Transient from rest".into()
-        } else {
-            scene.title.clone()
-        },
-        xlabel: "time (s)".into(),
         xrange: Some((0.0, duration)),
-        xstep: None,
-        panels: vec![
-            Panel {
-                ylabel: "tip deflection (m)".into(),
-                series: names
-                    .iter()
-                    .enumerate()
-                    .map(|(j, n)| Series {
-                        label: n.to_string(),
-                        points: samples.iter().map(|s| (s.time, s.tip[j])).collect(),
-                    })
-                    .collect(),
-            },
-            Panel {
-                ylabel: "drive rate (rad/s)".into(),
-                series: vec![Series {
-                    label: "θ̇".into(),
-                    points: samples.iter().map(|s| (s.time, s.rate)).collect(),
-                }],
-            },
-        ],
+        ..Figure::new(
+            title,
+            "time (s)",
+            vec![
+                Panel::linear("tip deflection (m)", tips.collect()),
+                Panel::linear("drive rate (rad/s)", vec![rate]),
+            ],
+        )
     };
     let dir = crate::outputs::AtomicDir::new(out)?;
     dir.write("transient.csv", csv.as_bytes())?;

@@ -39,6 +39,12 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Magnification of the deflections in mechanism.svg (default: the largest drawn as 8 % of the longest link).
+        #[arg(long)]
+        magnify: Option<f64>,
+        /// Also write mechanism.pvd and one mechanism-NNNN.vtp per step of the steady revolution (at most 360, evenly spaced) for ParaView.
+        #[arg(long)]
+        vtk: bool,
     },
     /// Rank each effect's contribution for a scene: every link's peak midspan bending strain
     /// with each effect alone switched (off if the scene has it on, on if off), and the
@@ -70,6 +76,15 @@ enum Command {
         /// Number of modes (the lowest).
         #[arg(long, default_value_t = 6)]
         count: usize,
+        /// Crank angles (degrees) at which the lowest modes are drawn as deformed linkages.
+        #[arg(long, value_delimiter = ',', default_value = "0,90,180,270")]
+        shapes_at: Vec<f64>,
+        /// How many of the lowest modes to draw at each of those angles.
+        #[arg(long, default_value_t = 3)]
+        shape_count: usize,
+        /// Also write the drawn mode shapes as VTK poly-lines (shapes.pvd and one .vtp each).
+        #[arg(long)]
+        vtk: bool,
     },
     /// What accuracy costs in time: sweep element order, elements per link, axial DOFs and
     /// integrator settings; strain and frequency errors against a converged reference, median
@@ -326,7 +341,17 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             step_deg,
             max_revolutions,
             quiet,
-        } => run_scene(&scene, &out, integrator, step_deg, max_revolutions, quiet),
+            magnify,
+            vtk,
+        } => run_scene(
+            &scene,
+            &out,
+            integrator,
+            step_deg,
+            max_revolutions,
+            quiet,
+            ked_runtime::outputs::Visuals { magnify, vtk },
+        ),
         Command::Kernel { element, block, frame, set } => kernel(element, block, frame, &set),
         Command::Effects { scene } => effects(&scene),
         Command::BenchEffects { scene, batches } => bench_effects(&scene, batches),
@@ -392,7 +417,15 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Command::Modes { scene, out, step_deg, count } => modes(&scene, &out, step_deg, count),
+        Command::Modes {
+            scene,
+            out,
+            step_deg,
+            count,
+            shapes_at,
+            shape_count,
+            vtk,
+        } => modes(&scene, &out, step_deg, count, (&shapes_at, shape_count, vtk)),
         Command::Study {
             scene,
             out,
@@ -551,6 +584,7 @@ fn run_scene(
     step_deg: Option<f64>,
     max_revolutions: Option<usize>,
     quiet: bool,
+    visuals: ked_runtime::outputs::Visuals,
 ) -> Result<ExitCode, String> {
     use ked_runtime::scene::Scene;
     use ked_runtime::simulate::{check_stiffness, run, System};
@@ -621,7 +655,7 @@ fn run_scene(
         integrator: &name,
         warnings: warnings.clone(),
     };
-    ked_runtime::outputs::write_all(out, &sys, &result, &info)?;
+    ked_runtime::outputs::write_all_with(out, &sys, &result, &info, visuals)?;
     for w in &warnings {
         eprintln!("ked: warning: {w}");
     }
@@ -643,14 +677,16 @@ fn run_scene(
     Ok(ExitCode::SUCCESS)
 }
 
-fn modes(path: &std::path::Path, out: &std::path::Path, step_deg: f64, count: usize) -> Result<ExitCode, String> {
+fn modes(path: &std::path::Path, out: &std::path::Path, step_deg: f64, count: usize, shapes: (&[f64], usize, bool)) -> Result<ExitCode, String> {
     if !(step_deg > 0.0 && step_deg <= 360.0) || count == 0 {
         return Err(format!("--step-deg must be in (0, 360] and --count at least 1 (got {step_deg}, {count})"));
     }
     let file = path.display().to_string();
     let scene = ked_runtime::scene::Scene::load(path).map_err(|e| e.to_string())?;
     let result = ked_runtime::modes::modes(&scene, step_deg, count).map_err(|e| format!("{file}: {e}"))?;
-    ked_runtime::modes::write(out, &result, &file, &scene)?;
+    let (at, shape_count, vtk) = shapes;
+    let files = ked_runtime::modes::shape_files(&scene, at, shape_count, vtk).map_err(|e| format!("{file}: {e}"))?;
+    ked_runtime::modes::write_with(out, &result, &file, &scene, &files)?;
     print!("{}", ked_runtime::modes::summary_md(&result, &file, &scene));
     println!("\nresults in {}", out.display());
     Ok(ExitCode::SUCCESS)

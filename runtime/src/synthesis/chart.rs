@@ -81,32 +81,33 @@ fn figure(title: String, points: &[ChartPoint], last_panel: (&str, fn(&Design) -
             labels.push(&p.series);
         }
     }
-    let panel = |ylabel: &str, f: &dyn Fn(&Design) -> f64| Panel {
-        ylabel: ylabel.to_string(),
-        series: labels
-            .iter()
-            .map(|&l| Series {
-                label: l.to_string(),
-                points: points
-                    .iter()
-                    .filter(|p| p.series == l)
-                    .map(|p| (p.oscillation.to_degrees(), p.design.as_ref().map_or(f64::NAN, f)))
-                    .collect(),
-            })
-            .collect(),
+    let panel = |ylabel: &str, f: &dyn Fn(&Design) -> f64| {
+        Panel::linear(
+            ylabel,
+            labels
+                .iter()
+                .map(|&l| {
+                    let pts = points
+                        .iter()
+                        .filter(|p| p.series == l)
+                        .map(|p| (p.oscillation.to_degrees(), p.design.as_ref().map_or(f64::NAN, f)))
+                        .collect();
+                    Series::line(l, pts)
+                })
+                .collect(),
+        )
     };
     let ratio = |x: f64, d: &Design| x / d.lengths.ground;
+    let panels = vec![
+        panel("crank a/d (1)", &|d| ratio(d.lengths.crank, d)),
+        panel("coupler b/d (1)", &|d| ratio(d.lengths.coupler, d)),
+        panel("rocker c/d (1)", &|d| ratio(d.lengths.rocker, d)),
+        panel(last_panel.0, &|d| last_panel.1(d)),
+    ];
     Figure {
-        title,
-        xlabel: "oscillation angle of the rocker Δφ (deg)".into(),
         xrange: Some((10.0, 150.0)),
         xstep: Some(10.0),
-        panels: vec![
-            panel("crank a/d", &|d| ratio(d.lengths.crank, d)),
-            panel("coupler b/d", &|d| ratio(d.lengths.coupler, d)),
-            panel("rocker c/d", &|d| ratio(d.lengths.rocker, d)),
-            panel(last_panel.0, &|d| last_panel.1(d)),
-        ],
+        ..Figure::new(title, "oscillation angle of the rocker Δφ (deg)", panels)
     }
 }
 
