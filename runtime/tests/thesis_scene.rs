@@ -43,6 +43,8 @@ fn the_thesis_scene_reaches_a_steady_state_and_writes_every_output() {
         "strain-coupler.svg",
         "strain-output.svg",
         "strain-input.svg",
+        "strain_field.csv",
+        "mechanism.svg",
     ] {
         assert!(out.join(f).metadata().map(|m| m.len() > 0).unwrap_or(false), "{f} missing or empty");
     }
