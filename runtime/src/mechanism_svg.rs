@@ -39,17 +39,20 @@ pub fn frame_indices(n: usize, max: usize) -> Vec<usize> {
     (0..n).step_by(stride).collect()
 }
 
-/// The default magnification: the largest elastic displacement drawn as 10 % of the longest
-/// link, rounded down to 1, 2 or 5 times a power of ten, and never below 1 (a deflection
-/// already that large is drawn true to scale); 1 when nothing moves.
+/// The default magnification of a run: [`fitting_scale`], never below 1 (a deflection
+/// already that large is drawn true to scale).
 pub fn default_magnify(largest_displacement: f64, longest_link: f64) -> f64 {
+    fitting_scale(largest_displacement, longest_link).max(1.0)
+}
+
+/// The scale that draws the largest elastic displacement as 10 % of the longest link, rounded
+/// down to 1, 2 or 5 times a power of ten; 1 when nothing moves. A mode shape, whose size is
+/// arbitrary, takes it as it is.
+pub fn fitting_scale(largest_displacement: f64, longest_link: f64) -> f64 {
     if !(largest_displacement > 0.0 && longest_link > 0.0) {
         return 1.0;
     }
     let raw = 0.1 * longest_link / largest_displacement;
-    if raw <= 1.0 {
-        return 1.0;
-    }
     let mag = 10f64.powf(raw.log10().floor());
     let f = raw / mag;
     mag * if f >= 5.0 {
@@ -76,10 +79,8 @@ impl View {
         for links in frames {
             for st in links.iter().flatten() {
                 for p in [st.rigid, deformed(st, magnify)] {
-                    for i in 0..2 {
-                        lo[i] = lo[i].min(p[i]);
-                        hi[i] = hi[i].max(p[i]);
-                    }
+                    lo = [lo[0].min(p[0]), lo[1].min(p[1])];
+                    hi = [hi[0].max(p[0]), hi[1].max(p[1])];
                 }
             }
         }
@@ -142,8 +143,8 @@ fn draw_links(out: &mut String, view: &View, names: &[&str], links: &[Vec<Statio
 }
 
 /// The header, the colour bar of bending strain (±`strain_scale`, shown in microstrain) and
-/// the caption.
-fn header(view: &View, title: &str, caption: &str, magnify: f64, strain_scale: f64, frames: usize) -> String {
+/// the caption; `relative`: the colour bar runs from −1 to 1 of the largest strain instead.
+fn header(view: &View, title: &str, caption: &str, magnify: f64, strain_scale: f64, frames: usize, relative: bool) -> String {
     let mut s = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{WIDTH}\" height=\"{HEIGHT}\" viewBox=\"0 0 {WIDTH} {HEIGHT}\" font-family=\"sans-serif\" font-size=\"12\" \
          data-px-per-m=\"{}\" data-offset-x=\"{}\" data-offset-y=\"{}\" data-magnify=\"{magnify}\" data-frames=\"{frames}\">\n\
@@ -169,11 +170,12 @@ fn header(view: &View, title: &str, caption: &str, magnify: f64, strain_scale: f
     s.push_str("</linearGradient></defs>\n");
     let _ = writeln!(
         s,
-        "<g class=\"legend\"><text x=\"{bx}\" y=\"{:.1}\">bending strain</text><text x=\"{bx}\" y=\"{:.1}\">(microstrain)</text>\n<rect x=\"{bx}\" y=\"{by}\" width=\"{bw}\" height=\"{bh}\" fill=\"url(#strain-scale)\" stroke=\"#888\"/>",
+        "<g class=\"legend\"><text x=\"{bx}\" y=\"{:.1}\">bending strain</text><text x=\"{bx}\" y=\"{:.1}\">{}</text>\n<rect x=\"{bx}\" y=\"{by}\" width=\"{bw}\" height=\"{bh}\" fill=\"url(#strain-scale)\" stroke=\"#888\"/>",
         by - 28.0,
-        by - 12.0
+        by - 12.0,
+        if relative { "(relative to the largest)" } else { "(microstrain)" }
     );
-    let scale_u = strain_scale * 1e6;
+    let scale_u = if relative { 1.0 } else { strain_scale * 1e6 };
     let step = nice_step(2.0 * scale_u, 6.0);
     let first = (-scale_u / step).ceil() as i64;
     let last = (scale_u / step).floor() as i64;
@@ -215,7 +217,7 @@ pub fn animation(title: &str, names: &[&str], frames: &[Frame], magnify: f64, pe
         crate::short_number((period_s * 1e4).round() / 1e4),
         frames.len()
     );
-    let mut s = header(&view, title, &caption, magnify, scale, frames.len());
+    let mut s = header(&view, title, &caption, magnify, scale, frames.len(), false);
     let n = frames.len();
     for (i, f) in frames.iter().enumerate() {
         let (a, b) = (i as f64 / n as f64, (i + 1) as f64 / n as f64);
@@ -245,11 +247,12 @@ pub fn animation(title: &str, names: &[&str], frames: &[Frame], magnify: f64, pe
     s
 }
 
-/// A still drawing of one configuration, e.g. a mode shape: its stations per link.
-pub fn still(title: &str, caption: &str, names: &[&str], links: &[Vec<Station>], magnify: f64) -> String {
+/// A still drawing of one configuration, e.g. a mode shape (`relative`: its strain colours
+/// relative to its largest, as a mode's size is arbitrary): its stations per link.
+pub fn still(title: &str, caption: &str, names: &[&str], links: &[Vec<Station>], magnify: f64, relative: bool) -> String {
     let view = View::fit(std::iter::once(links), magnify);
     let scale = strain_scale(std::iter::once(links));
-    let mut s = header(&view, title, caption, magnify, scale, 1);
+    let mut s = header(&view, title, caption, magnify, scale, 1, relative);
     s.push_str("<g class=\"frame\">\n");
     draw_links(&mut s, &view, names, links, magnify, scale);
     s.push_str("</g>\n</svg>\n");
@@ -277,5 +280,7 @@ mod tests {
         assert_eq!(default_magnify(0.05, 0.3), 1.0);
         let m = default_magnify(3.7e-5, 0.3048);
         assert!(m * 3.7e-5 <= 0.1 * 0.3048 && m * 3.7e-5 > 0.1 * 0.3048 / 2.5, "{m}");
+        // A mode shape of 3 m is drawn at 1/100.
+        assert_eq!(fitting_scale(3.0, 0.3), 0.01);
     }
 }

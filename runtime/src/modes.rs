@@ -441,9 +441,9 @@ pub fn modes_svg(r: &ModesResult, title: &str) -> String {
 /// The lowest `count` modes of the dynamic variant at each crank angle of `at_deg`, drawn as
 /// deformed linkages: `mode-<k>-at-<angle>deg.svg` per mode and angle, and with `vtk`
 /// `mode-<k>-at-<angle>deg.vtp` and a collection `shapes.pvd` (time: the index of the file).
-/// A shape is M-normalised, so its size is arbitrary: each drawing takes its own
-/// magnification ([`crate::mechanism_svg::default_magnify`]), stated on it, and colours its
-/// bending strain relative to its own largest.
+/// A shape is M-normalised, so its size is arbitrary: each drawing takes its own scale
+/// ([`crate::mechanism_svg::fitting_scale`]), stated on it, and colours its bending strain
+/// relative to its own largest. The VTK files hold the M-normalised shape as it is.
 pub fn shape_files(scene: &Scene, at_deg: &[f64], count: usize, vtk: bool) -> Result<Vec<(String, Vec<u8>)>, ModesError> {
     use crate::link_field::{field, largest_displacement, Frame, INTERIOR_STATIONS};
     let mut an = Analyser::new(scene)?;
@@ -469,21 +469,11 @@ pub fn shape_files(scene: &Scene, at_deg: &[f64], count: usize, vtk: bool) -> Re
                 time: 0.0,
                 links,
             };
-            let magnify = crate::mechanism_svg::default_magnify(largest_displacement(std::slice::from_ref(&frame)), longest);
+            let magnify = crate::mechanism_svg::fitting_scale(largest_displacement(std::slice::from_ref(&frame)), longest);
             let stem = format!("mode-{}-at-{}deg", k + 1, crate::short_number(deg));
-            let title = format!(
-                "Mode {} at crank angle {}°: {hz:.2} Hz (dynamic stiffness), {}",
-                k + 1,
-                crate::short_number(deg),
-                scene.title
-            );
-            let svg = crate::mechanism_svg::still(
-                &title,
-                "shape M-normalised, drawn magnified; strain colours relative",
-                &names,
-                &frame.links,
-                magnify,
-            );
+            let title = format!("Mode {} at crank angle {}°: {hz:.2} Hz (dynamic stiffness)", k + 1, crate::short_number(deg));
+            let caption = format!("{}; shape M-normalised, drawn to fit", scene.title);
+            let svg = crate::mechanism_svg::still(&title, &caption, &names, &frame.links, magnify, true);
             files.push((format!("{stem}.svg"), svg.into_bytes()));
             if vtk {
                 files.push((format!("{stem}.vtp"), crate::vtk::poly_lines(&frame.links).into_bytes()));

@@ -428,7 +428,12 @@ mod tests {
         assert_eq!(class(&d, "series")[2].children().filter(|n| n.has_tag_name("circle")).count(), 3);
         assert_eq!(class(&d, "legend")[1].children().filter(|n| n.has_tag_name("text")).count(), 2);
         // The log panel's ticks are decades 1e0, 1e1, 1e2, 1e3 (the data reach 300).
-        let ticks: Vec<_> = panels[1].descendants().filter_map(|n| n.text()).filter(|t| t.starts_with("1e")).collect();
+        let ticks: Vec<_> = panels[1]
+            .descendants()
+            .filter(|n| n.is_element())
+            .filter_map(|n| n.text())
+            .filter(|t| t.starts_with("1e"))
+            .collect();
         assert_eq!(ticks, ["1e0", "1e1", "1e2", "1e3"]);
     }
 

@@ -27,7 +27,9 @@ fn temp_dir(tag: &str) -> PathBuf {
 fn two_element_scene(dir: &Path) -> (PathBuf, Scene) {
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hossne-fourbar.toml")).unwrap();
     assert!(text.contains("elements_per_link = 1") && text.contains("step_deg = 0.16"));
-    let text = text.replace("elements_per_link = 1", "elements_per_link = 2").replace("step_deg = 0.16", "step_deg = 0.5");
+    let text = text
+        .replace("elements_per_link = 1", "elements_per_link = 2")
+        .replace("step_deg = 0.16", "step_deg = 0.5");
     let path = dir.join("scene.toml");
     std::fs::write(&path, &text).unwrap();
     let scene = Scene::parse(&text, "scene.toml").unwrap();
@@ -65,7 +67,15 @@ fn run_two_element(tag: &str, extra: &[&str]) -> (PathBuf, Scene) {
     let dir = temp_dir(tag);
     let (scene_path, scene) = two_element_scene(&dir);
     let out = dir.join("out");
-    let run = ked().arg("run").arg(&scene_path).arg("--out").arg(&out).arg("--quiet").args(extra).output().unwrap();
+    let run = ked()
+        .arg("run")
+        .arg(&scene_path)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .args(extra)
+        .output()
+        .unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     (out, scene)
 }
@@ -199,11 +209,19 @@ fn issue15_the_animation_is_a_document_whose_frame_matches_joints_csv_and_the_sh
             for i in if e == 0 { 0 } else { 1 }..=6 {
                 let xl = el.length * i as f64 / 6.0;
                 let dot = |n: [f64; 8]| n.iter().zip(&g).map(|(a, b)| a * b).sum::<f64>();
-                let (u, w) = (dot(ked_kernels::quintic::shape_u(el.length, xl)), dot(ked_kernels::quintic::shape_w(el.length, xl)));
+                let (u, w) = (
+                    dot(ked_kernels::quintic::shape_u(el.length, xl)),
+                    dot(ked_kernels::quintic::shape_w(el.length, xl)),
+                );
                 let xi = el.start + xl;
                 let rigid = [st.start[0] + xi * cs, st.start[1] + xi * sn];
                 let want = px([rigid[0] + magnify * (cs * u - sn * w), rigid[1] + magnify * (sn * u + cs * w)]);
-                assert!(close(pts[k], want), "{} station {k} at {crank_deg}°: drawn {:?}, shape functions {want:?}", link.name, pts[k]);
+                assert!(
+                    close(pts[k], want),
+                    "{} station {k} at {crank_deg}°: drawn {:?}, shape functions {want:?}",
+                    link.name,
+                    pts[k]
+                );
                 k += 1;
             }
         }
@@ -229,8 +247,12 @@ fn issue15_the_vtk_series_reads_back_in_vtkio_with_its_steps_and_points() {
     for i in [0, 123, 359] {
         let file = out.join(sets[i].attribute("file").unwrap());
         let vtk = vtkio::Vtk::import(&file).unwrap_or_else(|e| panic!("{}: {e:?}", file.display()));
-        let vtkio::model::DataSet::PolyData { pieces, .. } = vtk.data else { panic!("not poly data") };
-        let vtkio::model::Piece::Inline(piece) = &pieces[0] else { panic!("not inline") };
+        let vtkio::model::DataSet::PolyData { pieces, .. } = vtk.data else {
+            panic!("not poly data")
+        };
+        let vtkio::model::Piece::Inline(piece) = &pieces[0] else {
+            panic!("not inline")
+        };
         assert_eq!(piece.num_points(), points);
         let lines = piece.lines.as_ref().unwrap();
         assert_eq!(lines.num_cells(), 3);
@@ -239,13 +261,17 @@ fn issue15_the_vtk_series_reads_back_in_vtkio_with_its_steps_and_points() {
         // The bending strain of step i is the strain field at its crank angle (step i is
         // sample 2i of the sorted revolution).
         let rows: Vec<_> = field.iter().filter(|r| crank_of_row(r) == cranks[2 * i]).collect();
-        let vtkio::model::Attribute::DataArray(bending) = &piece.data.point[1] else { panic!() };
+        let vtkio::model::Attribute::DataArray(bending) = &piece.data.point[1] else {
+            panic!()
+        };
         let values: Vec<f64> = bending.data.clone().cast_into().unwrap();
         assert_eq!(values.len(), rows.len());
         for (v, r) in values.iter().zip(&rows) {
             assert!((v - num(&r[4])).abs() <= 1e-12 * v.abs().max(1.0), "step {i}: {v} against {r:?}");
         }
-        let vtkio::model::Attribute::DataArray(defl) = &piece.data.point[0] else { panic!() };
+        let vtkio::model::Attribute::DataArray(defl) = &piece.data.point[0] else {
+            panic!()
+        };
         assert_eq!(defl.elem, vtkio::model::ElementType::Vectors);
         let d: Vec<f64> = defl.data.clone().cast_into().unwrap();
         for (v, r) in d.chunks(3).zip(&rows) {
@@ -253,7 +279,10 @@ fn issue15_the_vtk_series_reads_back_in_vtkio_with_its_steps_and_points() {
         }
         let pts: Vec<f64> = piece.points.clone().cast_into().unwrap();
         for (p, r) in pts.chunks(3).zip(&rows) {
-            assert!((p[0] - num(&r[6])).abs() < 1e-15 && (p[1] - num(&r[7])).abs() < 1e-15, "step {i}: point {p:?} against {r:?}");
+            assert!(
+                (p[0] - num(&r[6])).abs() < 1e-15 && (p[1] - num(&r[7])).abs() < 1e-15,
+                "step {i}: point {p:?} against {r:?}"
+            );
         }
     }
 }
@@ -284,7 +313,14 @@ fn issue15_modes_draw_the_shapes_at_chosen_crank_angles_and_write_them_as_vtk() 
         }
     }
     let pvd = std::fs::read_to_string(out.join("shapes.pvd")).unwrap();
-    assert_eq!(roxmltree::Document::parse(&pvd).unwrap().descendants().filter(|n| n.has_tag_name("DataSet")).count(), 4);
+    assert_eq!(
+        roxmltree::Document::parse(&pvd)
+            .unwrap()
+            .descendants()
+            .filter(|n| n.has_tag_name("DataSet"))
+            .count(),
+        4
+    );
     // The frequency chart: one log panel, three modes × two variants.
     let svg = std::fs::read_to_string(out.join("modes.svg")).unwrap();
     let d = roxmltree::Document::parse(&svg).unwrap();
