@@ -173,7 +173,7 @@ fn header(view: &View, title: &str, caption: &str, magnify: f64, strain_scale: f
         "<g class=\"legend\"><text x=\"{bx}\" y=\"{:.1}\">bending strain</text><text x=\"{bx}\" y=\"{:.1}\">{}</text>\n<rect x=\"{bx}\" y=\"{by}\" width=\"{bw}\" height=\"{bh}\" fill=\"url(#strain-scale)\" stroke=\"#888\"/>",
         by - 28.0,
         by - 12.0,
-        if relative { "(relative to the largest)" } else { "(microstrain)" }
+        if relative { "(relative)" } else { "(microstrain)" }
     );
     let scale_u = if relative { 1.0 } else { strain_scale * 1e6 };
     let step = nice_step(2.0 * scale_u, 6.0);
