@@ -18,8 +18,9 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Simulate a mechanism from a scene file until a periodic steady state, and write
-    /// strains, joint positions, DOFs, crank angles, deformed lengths, plots, summary.json
-    /// and report.md into the output directory (written atomically: a failed run leaves
+    /// strains, the strain field along the links, joint positions, DOFs, crank angles,
+    /// deformed lengths, plots, the animation mechanism.svg, summary.json and report.md (and
+    /// with --vtk a ParaView series) into the output directory (written atomically: a failed run leaves
     /// nothing there).
     Run {
         /// The scene file (TOML), e.g. runtime/scenes/hossne-fourbar.toml.
@@ -64,7 +65,9 @@ enum Command {
     },
     /// The mechanism's instantaneous natural frequencies and mode shapes against crank
     /// angle, with the elastic stiffness alone and with the whole dynamic stiffness:
-    /// modes.csv, shapes.csv, modes.svg and summary.md in the output directory.
+    /// modes.csv, shapes.csv, modes.svg, summary.md and the lowest mode shapes drawn at chosen
+    /// crank angles (mode-K-at-Ddeg.svg, with --vtk also .vtp and shapes.pvd) in the output
+    /// directory.
     Modes {
         /// The scene file (TOML).
         scene: PathBuf,
