@@ -856,52 +856,11 @@ pub fn stability_csv(rows: &[StabilityRow]) -> String {
 
 /// `stability.svg`: the spectral radius against speed, the unstable speeds shaded.
 pub fn stability_svg(rows: &[StabilityRow], title: &str) -> String {
-    use crate::chart::{Chart, Series, Stroke};
+    use crate::plot::{Figure, Panel, Scale, Series, Stroke};
     let (from, to) = (rows.first().map_or(0.0, |r| r.rpm), rows.last().map_or(1.0, |r| r.rpm));
     let radii: Vec<f64> = rows.iter().map(|r| r.floquet.spectral_radius).collect();
     let (lo, hi) = radii.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| (lo.min(r), hi.max(r)));
-    let chart = Chart {
-        title: format!("{title} (shaded: parametric instability)"),
-        x_label: "crank speed (rpm)".into(),
-        y_label: "Floquet spectral radius".into(),
-        log_x: false,
-        log_y: hi > 100.0 * lo.max(f64::MIN_POSITIVE),
-        x_range: Some((from, to)),
-        series: vec![
-            Series {
-                name: "spectral radius".into(),
-                points: rows.iter().map(|r| (r.rpm, r.floquet.spectral_radius)).collect(),
-                stroke: Stroke::Solid,
-                color: 0,
-            },
-            Series {
-                name: "stability limit 1".into(),
-                points: vec![(from, 1.0), (to, 1.0)],
-                stroke: Stroke::Dashed,
-                color: 1,
-            },
-        ],
-    };
-    let svg = chart.svg();
-    // The chart module draws no bands: shade under its plot frame (the first rect with
-    // fill="none"), whose x range is fixed to [from, to] above.
-    let frame = svg
-        .match_indices("<rect ")
-        .map(|(i, _)| i)
-        .find(|&i| svg[i..].split('>').next().is_some_and(|t| t.contains("fill=\"none\"")));
-    let Some(frame_at) = frame else {
-        return svg;
-    };
-    let tag = svg[frame_at..].split('>').next().unwrap_or("");
-    let attr = |name: &str| -> Option<f64> {
-        let start = tag.find(&format!(" {name}=\""))? + name.len() + 3;
-        tag[start..].split('"').next()?.parse().ok()
-    };
-    let (Some(fx), Some(fy), Some(fw), Some(fh)) = (attr("x"), attr("y"), attr("width"), attr("height")) else {
-        return svg;
-    };
-    let px = |rpm: f64| fx + fw * (rpm - from) / (to - from);
-    let mut bands = String::new();
+    let mut bands = Vec::new();
     let mut i = 0;
     while i < rows.len() {
         if rows[i].floquet.unstable == 0 {
@@ -915,14 +874,28 @@ pub fn stability_svg(rows: &[StabilityRow], title: &str) -> String {
         // From midway to the stable neighbours (the boundary lies between them).
         let left = if i == 0 { from } else { 0.5 * (rows[i - 1].rpm + rows[i].rpm) };
         let right = if j + 1 == rows.len() { to } else { 0.5 * (rows[j].rpm + rows[j + 1].rpm) };
-        bands.push_str(&format!(
-            "<rect x=\"{:.1}\" y=\"{fy:.1}\" width=\"{:.1}\" height=\"{fh:.1}\" fill=\"#f6c9c4\"/>\n",
-            px(left),
-            (px(right) - px(left)).max(1.0)
-        ));
+        bands.push((left, right));
         i = j + 1;
     }
-    format!("{}{bands}{}", &svg[..frame_at], &svg[frame_at..])
+    let panel = Panel {
+        y_scale: if hi > 100.0 * lo.max(f64::MIN_POSITIVE) { Scale::Log } else { Scale::Linear },
+        ..Panel::linear(
+            "Floquet spectral radius (1)",
+            vec![
+                Series::line("spectral radius", rows.iter().map(|r| (r.rpm, r.floquet.spectral_radius)).collect()),
+                Series {
+                    stroke: Stroke::Dashed,
+                    ..Series::line("stability limit 1", vec![(from, 1.0), (to, 1.0)])
+                },
+            ],
+        )
+    };
+    Figure {
+        xrange: Some((from, to)),
+        bands,
+        ..Figure::new(format!("{title} (shaded: parametric instability)"), "crank speed (rpm)", vec![panel])
+    }
+    .to_svg()
 }
 
 /// Writes `stability.csv` and `stability.svg` into `dir`, atomically.

@@ -165,8 +165,9 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Simulate a mechanism from a scene file until a periodic steady state, and write
-    /// strains, joint positions, DOFs, crank angles, deformed lengths, plots, summary.json
-    /// and report.md into the output directory (written atomically: a failed run leaves
+    /// strains, the strain field along the links, joint positions, DOFs, crank angles,
+    /// deformed lengths, plots, the animation mechanism.svg, summary.json and report.md (and
+    /// with --vtk a ParaView series) into the output directory (written atomically: a failed run leaves
     /// nothing there).
     Run {
         /// The scene file (TOML), e.g. runtime/scenes/hossne-fourbar.toml.
@@ -190,6 +191,12 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Magnification of the deflections in mechanism.svg (default: the largest drawn as 8 % of the longest link).
+        #[arg(long)]
+        magnify: Option<f64>,
+        /// Also write mechanism.pvd and one mechanism-NNNN.vtp per step of the steady revolution (at most 360, evenly spaced) for ParaView.
+        #[arg(long)]
+        vtk: bool,
     },
     /// Floquet stability against crank speed: at each speed (the drive at that constant
     /// speed) the monodromy matrix of one revolution and its multipliers; stability.csv and
@@ -225,7 +232,9 @@ enum Command {
     },
     /// The mechanism's instantaneous natural frequencies and mode shapes against crank
     /// angle, with the elastic stiffness alone and with the whole dynamic stiffness:
-    /// modes.csv, shapes.csv, modes.svg and summary.md in the output directory.
+    /// modes.csv, shapes.csv, modes.svg, summary.md and the lowest mode shapes drawn at chosen
+    /// crank angles (mode-K-at-Ddeg.svg, with --vtk also .vtp and shapes.pvd) in the output
+    /// directory.
     Modes {
         /// The scene file (TOML).
         scene: PathBuf,
@@ -237,6 +246,15 @@ enum Command {
         /// Number of modes (the lowest).
         #[arg(long, default_value_t = 6)]
         count: usize,
+        /// Crank angles (degrees) at which the lowest modes are drawn as deformed linkages.
+        #[arg(long, value_delimiter = ',', default_value = "0,90,180,270")]
+        shapes_at: Vec<f64>,
+        /// How many of the lowest modes to draw at each of those angles.
+        #[arg(long, default_value_t = 3)]
+        shape_count: usize,
+        /// Also write the drawn mode shapes as VTK poly-lines (shapes.pvd and one .vtp each).
+        #[arg(long)]
+        vtk: bool,
     },
     /// What accuracy costs in time: sweep element order, elements per link, axial DOFs and
     /// integrator settings; strain and frequency errors against a converged reference, median
@@ -553,7 +571,18 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
             max_revolutions,
             steady_state,
             quiet,
-        } => run_scene(&scene, &out, integrator, step_deg, max_revolutions, steady_state, quiet),
+            magnify,
+            vtk,
+        } => run_scene(
+            &scene,
+            &out,
+            integrator,
+            step_deg,
+            max_revolutions,
+            steady_state,
+            quiet,
+            ked_runtime::outputs::Visuals { magnify, vtk },
+        ),
         Command::Stability { scene, rpm, out, threads } => stability(&scene, &rpm, &out, threads),
         Command::Kernel { element, block, frame, set } => kernel(element, block, frame, &set),
         Command::Effects { scene } => effects(&scene),
@@ -636,7 +665,15 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Command::Modes { scene, out, step_deg, count } => modes(&scene, &out, step_deg, count),
+        Command::Modes {
+            scene,
+            out,
+            step_deg,
+            count,
+            shapes_at,
+            shape_count,
+            vtk,
+        } => modes(&scene, &out, step_deg, count, (&shapes_at, shape_count, vtk)),
         Command::Study {
             scene,
             out,
@@ -908,7 +945,13 @@ fn run_scene(
     max_revolutions: Option<usize>,
     steady_state: Option<String>,
     quiet: bool,
+    visuals: ked_runtime::outputs::Visuals,
 ) -> Result<ExitCode, Failure> {
+    if let Some(m) = visuals.magnify {
+        if !(m.is_finite() && m > 0.0) {
+            return Err(input(format!("--magnify {m}: not a positive finite factor")));
+        }
+    }
     use ked_runtime::scene::Scene;
     use ked_runtime::simulate::{check_stiffness, System};
     let mut text = ked_runtime::scene::read_text(path)?;
@@ -973,7 +1016,7 @@ fn run_scene(
         integrator: &name,
         warnings: warnings.clone(),
     };
-    ked_runtime::outputs::write_all(out, &sys, &result, &info).map_err(io_failure)?;
+    ked_runtime::outputs::write_all_with(out, &sys, &result, &info, visuals).map_err(io_failure)?;
     for w in &warnings {
         eprintln!("ked: warning: {w}");
     }
@@ -1054,16 +1097,24 @@ fn stability(path: &std::path::Path, rpm: &str, out: &std::path::Path, threads: 
     Ok(ExitCode::SUCCESS)
 }
 
-fn modes(path: &std::path::Path, out: &std::path::Path, step_deg: f64, count: usize) -> Result<ExitCode, Failure> {
+fn modes(path: &std::path::Path, out: &std::path::Path, step_deg: f64, count: usize, shapes: (&[f64], usize, bool)) -> Result<ExitCode, Failure> {
     if count == 0 || count > 64 {
         return Err(input(format!("--count {count}: must be 1 to 64")));
+    }
+    let (at, shape_count, vtk) = shapes;
+    if at.len() > 36 || shape_count == 0 || shape_count > count {
+        return Err(input(format!(
+            "--shapes-at takes at most 36 crank angles (got {}) and --shape-count 1 to --count = {count} (got {shape_count})",
+            at.len()
+        )));
     }
     let file = path.display().to_string();
     let scene = ked_runtime::scene::Scene::load(path)?;
     check_step("--step-deg", step_deg, || ked_runtime::modes::modes(&scene, 120.0, count).is_ok())?;
     ked_runtime::output_dir::check(out, &[path])?;
     let result = ked_runtime::modes::modes(&scene, step_deg, count).map_err(|e| model_failure(e).in_file(&file))?;
-    ked_runtime::modes::write(out, &result, &file, &scene).map_err(io_failure)?;
+    let files = ked_runtime::modes::shape_files(&scene, at, shape_count, vtk).map_err(|e| model_failure(e).in_file(&file))?;
+    ked_runtime::modes::write_with(out, &result, &file, &scene, &files).map_err(io_failure)?;
     print!("{}", ked_runtime::modes::summary_md(&result, &file, &scene));
     println!("\nresults in {}", out.display());
     Ok(ExitCode::SUCCESS)
