@@ -11,6 +11,9 @@ pub mod effects;
 pub mod integrators;
 pub mod inverse_dynamics;
 pub mod kinematics;
+pub mod linkage_dynamics;
+pub mod linkage_kinematics;
+pub mod linkage_outputs;
 pub mod modes;
 pub mod outputs;
 pub mod plot;
@@ -20,6 +23,7 @@ pub mod scene;
 pub mod simulate;
 pub mod study;
 pub mod synthesis;
+pub mod topology;
 pub mod transient;
 
 /// A number as a message shows it: the shortest text that reads back to it (`1e-200`, not

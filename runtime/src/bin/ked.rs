@@ -180,6 +180,19 @@ enum Command {
         #[arg(long, default_value = "forces")]
         out: PathBuf,
     },
+    /// Rigid kinematics and inverse dynamics of any linkage (a `[[link]]`/`[[joint]]`/`[[drive]]`
+    /// scene, see docs/linkages.md, or a shorthand scene) over one turn of its first drive:
+    /// motion.csv, loads.csv and axial.csv in the output directory (written atomically).
+    Kinematics {
+        /// The scene file (TOML).
+        scene: PathBuf,
+        /// Steps per turn.
+        #[arg(long, default_value_t = 360)]
+        steps: usize,
+        /// The output directory; replaced as a whole when the run succeeds.
+        #[arg(long, default_value = "kinematics")]
+        out: PathBuf,
+    },
     /// Integrate a scene from rest over a span of time, for drives that do not settle into a
     /// periodic steady state (a spin-up without damping): transient.csv and tip.svg in the
     /// output directory (written atomically).
@@ -390,6 +403,24 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 "{file}: {elements_per_link} rigid element(s) per link, peak input torque {peak:.4} N·m; results in {}",
                 out.display()
             );
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Kinematics { scene, steps, out } => {
+            let s = ked_runtime::linkage_outputs::write_kinematics(&scene, &out, steps)?;
+            println!(
+                "{}: {} steps; loop closure within {:.1e} m; smallest singular value of the Jacobian {:.4} at {:.2}° (loop through {}); power balance within {:.1e} of the peak drive power",
+                scene.display(),
+                s.steps,
+                s.closure,
+                s.scan.sigma_min,
+                s.scan.drive_deg,
+                s.scan.joints,
+                s.power_balance
+            );
+            for (name, t) in &s.peak_torque {
+                println!("peak torque of drive '{name}': {t:.4} N·m");
+            }
+            println!("results in {}", out.display());
             Ok(ExitCode::SUCCESS)
         }
         Command::Modes { scene, out, step_deg, count } => modes(&scene, &out, step_deg, count),

@@ -1,0 +1,172 @@
+//! `ked kinematics`: one turn of any linkage, rigid — joint positions, joint reactions, drive
+//! torques and axial forces as CSV, written atomically ([`crate::outputs::AtomicDir`]).
+//!
+//! A scene in the general format ([`crate::topology::scene`]) or a shorthand scene
+//! (`[mechanism] type = "fourbar"` etc., expanded by [`crate::topology::shorthand`]) is read;
+//! before anything is written the whole turn is solved, the Jacobian's smallest singular value
+//! is scanned, and a dead centre, change point or lock-up is an error naming the drive angle
+//! and the joints of the failing loop.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use crate::linkage_dynamics::{body_masses, drive_power, loads, Loads};
+use crate::linkage_kinematics::{Configuration, SingularityScan, Solver};
+use crate::outputs::AtomicDir;
+use crate::topology::{shorthand, Linkage};
+
+/// What a `ked kinematics` run found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KinematicsSummary {
+    pub steps: usize,
+    /// The largest loop-closure residual over the turn, m.
+    pub closure: f64,
+    pub scan: SingularityScan,
+    /// The largest |drive torque| of each drive, N·m.
+    pub peak_torque: Vec<(String, f64)>,
+    /// The largest |drive power − d(K+V)/dt| over the turn by central differences of the
+    /// energies between samples, relative to the largest |drive power| (a check of the
+    /// reactions; accurate to the differences' O(h²)).
+    pub power_balance: f64,
+}
+
+/// Reads a linkage from either scene format.
+pub fn load_linkage(path: &Path) -> Result<Linkage, String> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: cannot read: {e}"))?;
+    let shorthand_scene = text.parse::<toml::Table>().map(|t| t.contains_key("mechanism")).unwrap_or(false);
+    if shorthand_scene {
+        let scene = crate::scene::Scene::parse(&text, &file).map_err(|e| e.to_string())?;
+        shorthand::expand(&scene).map_err(|e| format!("{file}: {e}"))
+    } else {
+        crate::topology::scene::parse(&text, &file).map_err(|e| e.to_string())
+    }
+}
+
+/// Solves one turn in `steps` steps and writes `motion.csv`, `loads.csv` and `axial.csv` into
+/// `out` (replaced as a whole, only if everything succeeded).
+pub fn write_kinematics(path: &Path, out: &Path, steps: usize) -> Result<KinematicsSummary, String> {
+    let file = path.display().to_string();
+    if !(2..=1_000_000).contains(&steps) {
+        return Err(format!("--steps {steps}: must be 2 to 1000000"));
+    }
+    let linkage = load_linkage(path)?;
+    let solver = Solver::new(&linkage);
+    let turn = solver.turn(steps).map_err(|e| format!("{file}: {e}"))?;
+    let scan = solver.scan(&turn);
+    let masses = body_masses(&linkage);
+    let all: Vec<Loads> = turn
+        .iter()
+        .map(|c| loads(&solver, &masses, c))
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("{file}: {e}"))?;
+    let closure = turn.iter().map(|c| solver.closure(c)).fold(0.0, f64::max);
+
+    let mut motion = String::from("t_s");
+    for d in &linkage.drives {
+        write!(motion, ",{}_deg", d.name).expect("string");
+    }
+    for j in &linkage.joints {
+        write!(motion, ",{0}_x_m,{0}_y_m", j.name).expect("string");
+    }
+    for l in &linkage.links {
+        write!(motion, ",{}_angle_deg", l.name).expect("string");
+    }
+    motion.push('\n');
+    let mut forces = String::from("t_s");
+    for j in &linkage.joints {
+        write!(forces, ",{0}_Fx_N,{0}_Fy_N", j.name).expect("string");
+        if matches!(j.kind, crate::topology::JointKind::Prismatic { .. }) {
+            write!(forces, ",{}_M_N_m", j.name).expect("string");
+        }
+    }
+    for d in &linkage.drives {
+        write!(forces, ",{}_torque_N_m", d.name).expect("string");
+    }
+    forces.push('\n');
+    let beams: Vec<usize> = (0..linkage.links.len()).filter(|&k| linkage.links[k].beam().is_some()).collect();
+    let mut axial = String::from("t_s");
+    for &k in &beams {
+        write!(axial, ",{0}_start_N,{0}_middle_N,{0}_end_N", linkage.links[k].name).expect("string");
+    }
+    axial.push('\n');
+
+    let mut peak = vec![0.0f64; linkage.drives.len()];
+    for (c, l) in turn.iter().zip(&all) {
+        write!(motion, "{:.9e}", c.t).expect("string");
+        forces.push_str(&format!("{:.9e}", c.t));
+        axial.push_str(&format!("{:.9e}", c.t));
+        for d in &linkage.drives {
+            let a = d.law.at(c.t).map_or(f64::NAN, |a| a[0]);
+            write!(motion, ",{:.9}", a.to_degrees()).expect("string");
+        }
+        for p in solver.joint_positions(c) {
+            write!(motion, ",{:.9e},{:.9e}", p[0], p[1]).expect("string");
+        }
+        for k in 0..linkage.links.len() {
+            write!(motion, ",{:.9}", c.q[3 * k + 2].to_degrees()).expect("string");
+        }
+        for (j, r) in linkage.joints.iter().zip(&l.reactions) {
+            write!(forces, ",{:.9e},{:.9e}", r.force[0], r.force[1]).expect("string");
+            if matches!(j.kind, crate::topology::JointKind::Prismatic { .. }) {
+                write!(forces, ",{:.9e}", r.moment).expect("string");
+            }
+        }
+        for (t, p) in l.drive_torques.iter().zip(peak.iter_mut()) {
+            write!(forces, ",{t:.9e}").expect("string");
+            *p = p.max(t.abs());
+        }
+        for &k in &beams {
+            let profile = l.axial[k].as_ref().expect("a beam has an axial force");
+            let length = linkage.links[k].beam().expect("a beam").0;
+            // Just inside the end: the end-node load is beyond the section there.
+            let end = length * (1.0 - 1e-12);
+            write!(axial, ",{:.9e},{:.9e},{:.9e}", profile.at(0.0), profile.at(0.5 * length), profile.at(end)).expect("string");
+        }
+        motion.push('\n');
+        forces.push('\n');
+        axial.push('\n');
+    }
+    let power_balance = power_balance(&linkage, &masses, &turn, &all);
+    for text in [&motion, &forces, &axial] {
+        // The data lines only: a name in the header may contain "inf".
+        if text.lines().skip(1).any(|l| l.contains("NaN") || l.contains("inf")) {
+            return Err(format!("{file}: a result is not finite; nothing written"));
+        }
+    }
+    let dir = AtomicDir::new(out)?;
+    dir.write("motion.csv", motion.as_bytes())?;
+    dir.write("loads.csv", forces.as_bytes())?;
+    dir.write("axial.csv", axial.as_bytes())?;
+    dir.commit()?;
+    Ok(KinematicsSummary {
+        steps,
+        closure,
+        scan,
+        peak_torque: linkage.drives.iter().map(|d| d.name.clone()).zip(peak).collect(),
+        power_balance,
+    })
+}
+
+/// max |P_drive − d(K+V)/dt| / max |P_drive| over the interior samples, by central differences.
+fn power_balance(linkage: &Linkage, masses: &[crate::linkage_dynamics::BodyMass], turn: &[Configuration], all: &[Loads]) -> f64 {
+    let e: Vec<f64> = turn
+        .iter()
+        .map(|c| {
+            let (k, v) = crate::linkage_dynamics::energy(linkage, masses, c);
+            k + v
+        })
+        .collect();
+    let p: Vec<f64> = turn.iter().zip(all).map(|(c, l)| drive_power(linkage, l, c)).collect();
+    let scale = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut worst: f64 = 0.0;
+    for i in 1..turn.len() - 1 {
+        let rate = (e[i + 1] - e[i - 1]) / (turn[i + 1].t - turn[i - 1].t);
+        worst = worst.max((p[i] - rate).abs());
+    }
+    if scale > 0.0 {
+        worst / scale
+    } else {
+        worst
+    }
+}
