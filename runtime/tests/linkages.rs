@@ -305,7 +305,7 @@ fn end_balance(solver: &Solver, masses: &[BodyMass], c: &Configuration, l: &Load
     let lk = solver.linkage();
     let g = lk.gravity;
     let mut worst: f64 = 0.0;
-    for k in 0..lk.links.len() {
+    for (k, mass) in masses.iter().enumerate() {
         let Some(state) = solver.link_state(c, k) else { continue };
         let e = state.direction();
         let end = state.end();
@@ -323,7 +323,7 @@ fn end_balance(solver: &Solver, masses: &[BodyMass], c: &Configuration, l: &Load
                 expected += sign * (r.force[0] * e[0] + r.force[1] * e[1]);
             }
         }
-        for &(s, m) in &masses[k].points {
+        for &(s, m) in &mass.points {
             if (s[0] - state.length).abs() <= 1e-9 * state.length && s[1].abs() <= 1e-9 * state.length {
                 let a = solver.point_motion(c, Body::Link(k), s).acc;
                 expected -= m * ((a[0] - g[0]) * e[0] + (a[1] - g[1]) * e[1]);
@@ -562,4 +562,81 @@ fn ked_kinematics_writes_the_turn_for_general_and_shorthand_scenes() {
     assert!(String::from_utf8_lossy(&run.stderr).contains("locked.toml"));
     assert!(!out.exists());
     std::fs::remove_dir_all(&base).unwrap();
+}
+
+#[test]
+fn every_scene_in_the_linkages_folder_parses_and_turns() {
+    for entry in std::fs::read_dir(scenes().join("linkages")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let linkage = topology::scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            Solver::new(&linkage).turn(36).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        }
+    }
+}
+
+/// The offset slider-crank scene with every position turned by `deg` about the origin, the
+/// guide and the drive's start angle too.
+fn turned_slider_crank(deg: f64) -> Linkage {
+    let text = std::fs::read_to_string(scenes().join("linkages").join("offset-slider-crank-flexible-crank.toml")).unwrap();
+    let (s, c) = deg.to_radians().sin_cos();
+    let at = |x: f64, y: f64| format!("at = [\"{} mm\", \"{} mm\"]", c * x - s * y, s * x + c * y);
+    let text = text
+        .replace("at = [\"60 mm\", \"0 mm\"]", &at(60.0, 0.0))
+        .replace("at = [\"299.2 mm\", \"20 mm\"]", &at(299.2, 20.0))
+        .replace("angle = \"0 deg\"", &format!("angle = \"{deg} deg\""))
+        .replace("speed = \"600 rpm\"", &format!("speed = \"600 rpm\"\nstart_angle = \"{deg} deg\""));
+    topology::scene::parse(&text, "turned.toml").unwrap()
+}
+
+#[test]
+fn a_guide_at_an_angle_gives_the_same_torque_as_the_mechanism_turned_back() {
+    // Without gravity, turning the whole slider-crank (guide at 30°) changes no torque and no
+    // force magnitude: a check of the prismatic joint at a general angle.
+    let (flat, turned) = (turned_slider_crank(0.0), turned_slider_crank(30.0));
+    let (sf, st) = (Solver::new(&flat), Solver::new(&turned));
+    let (tf, tt) = (sf.turn(180).unwrap(), st.turn(180).unwrap());
+    let (mf, mt) = (body_masses(&flat), body_masses(&turned));
+    let (mut worst, mut scale): (f64, f64) = (0.0, 0.0);
+    let (mut worst_force, mut force_scale): (f64, f64) = (0.0, 0.0);
+    for (a, b) in tf.iter().zip(&tt) {
+        let (la, lb) = (loads(&sf, &mf, a).unwrap(), loads(&st, &mt, b).unwrap());
+        scale = scale.max(la.drive_torques[0].abs());
+        worst = worst.max((la.drive_torques[0] - lb.drive_torques[0]).abs());
+        for (ra, rb) in la.reactions.iter().zip(&lb.reactions) {
+            let (fa, fb) = (ra.force[0].hypot(ra.force[1]), rb.force[0].hypot(rb.force[1]));
+            force_scale = force_scale.max(fa);
+            worst_force = worst_force.max((fa - fb).abs());
+        }
+    }
+    // The turned positions are written to 1e-12 mm or so and the Newton solves differ: agreement
+    // to 1e-10 of the peak, not to the last bit.
+    assert!(scale > 1.0 && worst <= 1e-10 * scale, "torque: {worst:e} of {scale}");
+    assert!(
+        force_scale > 1.0 && worst_force <= 1e-10 * force_scale,
+        "forces: {worst_force:e} of {force_scale}"
+    );
+}
+
+#[test]
+fn a_table_drive_of_a_constant_speed_moves_the_linkage_as_the_constant_drive_does() {
+    // θ = Ω t sampled every 10°: the cubic Hermite curve with Catmull–Rom slopes is exact for a
+    // straight line, so the table reproduces the constant drive.
+    let path = scenes().join("linkages").join("watt-ii-six-bar.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let omega = 300.0 * std::f64::consts::PI / 30.0;
+    let rows: Vec<String> = (0..=36)
+        .map(|i| format!("[\"{} s\", \"{} deg\"]", (i as f64 * 10.0).to_radians() / omega, i * 10))
+        .collect();
+    let table = text.replace(
+        "speed = \"300 rpm\"\nstart_angle = \"0 deg\"",
+        &format!("profile = \"table\"\ntable = [{}]", rows.join(", ")),
+    );
+    assert_ne!(table, text);
+    let (a, b) = (topology::scene::parse(&text, "a").unwrap(), topology::scene::parse(&table, "b").unwrap());
+    let (ta, tb) = (Solver::new(&a).turn(90).unwrap(), Solver::new(&b).turn(90).unwrap());
+    for (x, y) in ta.iter().zip(&tb) {
+        assert!((x.q.clone() - y.q.clone()).amax() < 1e-9, "t = {}", x.t);
+        assert!((x.qd.clone() - y.qd.clone()).amax() < 1e-9 * omega, "t = {}", x.t);
+    }
 }
