@@ -24,9 +24,9 @@ pub struct KinematicsSummary {
     pub scan: SingularityScan,
     /// The largest |drive torque| of each drive, N·m.
     pub peak_torque: Vec<(String, f64)>,
-    /// The largest |drive power − d(K+V)/dt| over the turn by central differences of the
-    /// energies between samples, relative to the largest |drive power| (a check of the
-    /// reactions; accurate to the differences' O(h²)).
+    /// The largest |drive power − d(K+V)/dt| over the turn, by fourth-order central differences
+    /// of the energies between samples, relative to the largest |drive power| (a check of the
+    /// reactions, as good as the differences' O(h⁴) truncation).
     pub power_balance: f64,
 }
 
@@ -47,8 +47,9 @@ pub fn load_linkage(path: &Path) -> Result<Linkage, String> {
 /// `out` (replaced as a whole, only if everything succeeded).
 pub fn write_kinematics(path: &Path, out: &Path, steps: usize) -> Result<KinematicsSummary, String> {
     let file = path.display().to_string();
-    if !(2..=1_000_000).contains(&steps) {
-        return Err(format!("--steps {steps}: must be 2 to 1000000"));
+    // Eight steps at least, for the power balance's five-point differences.
+    if !(8..=1_000_000).contains(&steps) {
+        return Err(format!("--steps {steps}: must be 8 to 1000000"));
     }
     let linkage = load_linkage(path)?;
     let solver = Solver::new(&linkage);
@@ -148,7 +149,7 @@ pub fn write_kinematics(path: &Path, out: &Path, steps: usize) -> Result<Kinemat
     })
 }
 
-/// max |P_drive − d(K+V)/dt| / max |P_drive| over the interior samples, by central differences.
+/// max |P_drive − d(K+V)/dt| / max |P_drive| over the interior samples.
 fn power_balance(linkage: &Linkage, masses: &[crate::linkage_dynamics::BodyMass], turn: &[Configuration], all: &[Loads]) -> f64 {
     let e: Vec<f64> = turn
         .iter()
@@ -160,8 +161,11 @@ fn power_balance(linkage: &Linkage, masses: &[crate::linkage_dynamics::BodyMass]
     let p: Vec<f64> = turn.iter().zip(all).map(|(c, l)| drive_power(linkage, l, c)).collect();
     let scale = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let mut worst: f64 = 0.0;
-    for i in 1..turn.len() - 1 {
-        let rate = (e[i + 1] - e[i - 1]) / (turn[i + 1].t - turn[i - 1].t);
+    // Fourth-order central differences on the equal steps of the turn: truncation about
+    // (Ωh)⁴/30 of the power, 3e-9 at 1° steps.
+    for i in 2..turn.len().saturating_sub(2) {
+        let h = turn[i + 1].t - turn[i].t;
+        let rate = (e[i - 2] - 8.0 * e[i - 1] + 8.0 * e[i + 1] - e[i + 2]) / (12.0 * h);
         worst = worst.max((p[i] - rate).abs());
     }
     if scale > 0.0 {

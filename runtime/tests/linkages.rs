@@ -532,18 +532,32 @@ fn ked_kinematics_writes_the_turn_for_general_and_shorthand_scenes() {
     ] {
         let out = base.join("out");
         let run = std::process::Command::new(env!("CARGO_BIN_EXE_ked"))
-            .args(["kinematics", scene.to_str().unwrap(), "--steps", "72", "--out", out.to_str().unwrap()])
+            .args(["kinematics", scene.to_str().unwrap(), "--steps", "720", "--out", out.to_str().unwrap()])
             .output()
             .unwrap();
         assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
         let stdout = String::from_utf8_lossy(&run.stdout);
         assert!(stdout.contains("smallest singular value") && stdout.contains("peak torque"), "{stdout}");
+        // Fourth-order differences of the energies between samples converge as h⁴ (on the
+        // Whitworth: 7.4e-3, 1.4e-5, 5.4e-8 of the peak power at 72, 360, 1440 steps, the
+        // quick return's sharp accelerations being the hardest); at 720 steps 1e-5 is a margin
+        // of ten over both scenes.
+        let balance: f64 = stdout
+            .split("power balance within ")
+            .nth(1)
+            .unwrap()
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(balance < 1e-5, "{stdout}");
         let motion = std::fs::read_to_string(out.join("motion.csv")).unwrap();
         assert!(motion.lines().next().unwrap().contains(joints));
-        assert_eq!(motion.lines().count(), 74);
+        assert_eq!(motion.lines().count(), 722);
         for f in ["loads.csv", "axial.csv"] {
             let text = std::fs::read_to_string(out.join(f)).unwrap();
-            assert_eq!(text.lines().count(), 74, "{f}");
+            assert_eq!(text.lines().count(), 722, "{f}");
             assert!(!text.lines().skip(1).any(|l| l.contains("NaN") || l.contains("inf")), "{f}");
         }
     }

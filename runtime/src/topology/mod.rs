@@ -13,12 +13,16 @@
 //!   its x axis kept along the guide: a slider on a fixed or a moving guide).
 //! - A **drive** prescribes the angle of a link relative to the ground or to another link as a
 //!   function of time ([`DriveLaw`]); a linkage may have several.
-//! - A **lumped mass** sits at a joint, carried by the link [`Linkage::mass_carrier`] names:
-//!   the one place that rule lives.
+//! - A **lumped mass** sits at a point of a link, or at a joint, carried then by the link
+//!   [`Linkage::mass_carrier`] names: the one place that rule lives for the new modules
+//!   (`axial_force::link_masses` still has its own for the shorthand runtime, until the
+//!   elastic assembly is built from this data).
 //!
 //! Everything is SI. The scene tables that describe a linkage are parsed in [`scene`]; the
 //! runtime's older `fourbar`, `slider-crank` and `driven-link` scenes expand into this form in
-//! [`shorthand`]. The generic kinematics is [`crate::linkage_kinematics`], the inverse dynamics
+//! [`shorthand`] (which takes the assembly positions from the closed forms of
+//! [`crate::kinematics`]; the drive laws use its spin-up too — that module imports nothing of
+//! this one). The generic kinematics is [`crate::linkage_kinematics`], the inverse dynamics
 //! [`crate::linkage_dynamics`].
 
 pub mod scene;
