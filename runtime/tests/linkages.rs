@@ -231,6 +231,26 @@ fn slider_crank_reactions_match_the_closed_form() {
         worst = worst.max((l.drive_torques[0] - closed.torque).abs());
         // A point-mass slider pinned at its centre needs no couple from its guide.
         worst = worst.max(l.reactions[3].moment.abs());
+        // The axial force along crank and rod, what the slider-crank's geometric stiffness
+        // will take (the crank's start load includes the drive torque, which has no axial part).
+        let starts = [
+            ked_runtime::inverse_dynamics::Load {
+                force: closed.crank_pivot,
+                moment: closed.torque,
+            },
+            ked_runtime::inverse_dynamics::Load {
+                force: closed.crank_pin,
+                moment: 0.0,
+            },
+        ];
+        for k in 0..2 {
+            let p = l.axial[k].as_ref().unwrap();
+            assert_eq!(p.pieces.len(), 1, "a binary link has one piece");
+            for frac in [0.0, 0.3, 0.7, 1.0 - 1e-9] {
+                let xi = frac * states[k].length;
+                worst = worst.max((p.at(xi) - closed_axial(&states[k], &LinkMass::uniform(mu), linkage.gravity, starts[k], xi)).abs());
+            }
+        }
     }
     eprintln!("slider-crank loads: largest difference {worst:e} N of {scale:.3} N");
     assert!(worst <= 1e-12 * scale, "generic vs closed-form loads differ by {worst:e} N (scale {scale} N)");
