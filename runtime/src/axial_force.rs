@@ -24,7 +24,8 @@
 //!
 //! Which link carries a joint's lumped mass matters for the joint forces: the four-bar's
 //! joint masses (the thesis' bearings) ride on the coupler's ends; a driven link's tip mass on
-//! its end.
+//! its end; a slider-crank's slider on the rod's end. The slider-crank's forces come from the
+//! generic inverse dynamics ([`crate::linkage_dynamics::slider_crank_axial`]).
 
 use crate::assembly::Model;
 use crate::inverse_dynamics::{driven_link_loads, fourbar_loads, LinkMass};
@@ -72,6 +73,9 @@ pub fn link_masses(model: &Model, lumped: bool) -> Vec<LinkMass> {
             match (lm.joint, masses.len()) {
                 ("A", 3) => masses[1].start_mass += lm.mass,
                 ("B", 3) => masses[1].end_mass += lm.mass,
+                // The slider moves with the rod's end; as a point mass there it loads the rod
+                // and the crank exactly as the slider block does.
+                ("slider", 2) => masses[1].end_mass += lm.mass,
                 _ => masses[0].end_mass += lm.mass,
             }
         }
@@ -87,7 +91,13 @@ pub fn axial_forces(model: &Model, states: &[LinkState], masses: &[LinkMass], gr
             (0..3).map(|k| loads.start_load(k).force).collect::<Vec<_>>()
         }
         (AnyMechanism::DrivenLink(hub), [link], [mass]) => vec![driven_link_loads(hub, link, mass, gravity).root.force],
-        _ => return Err("the axial force is known for the four-bar and the driven link only".into()),
+        // The slider-crank's from the generic inverse dynamics (issue 12).
+        (AnyMechanism::SliderCrank(sc), [a, b], [ma, mb]) => {
+            // The slider's mass rides on the rod's end (`link_masses`): the block is massless.
+            let p = crate::linkage_dynamics::slider_crank_axial(sc, &[*a, *b], &[*ma, *mb], 0.0, gravity)?;
+            return Ok(p.to_vec());
+        }
+        _ => return Err("the link states do not match the mechanism".into()),
     };
     Ok(states
         .iter()

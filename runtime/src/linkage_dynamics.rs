@@ -299,3 +299,47 @@ pub fn loads(solver: &Solver, masses: &[BodyMass], c: &Configuration) -> Result<
         axial,
     })
 }
+
+/// The axial force P(ξ) = p₀ + p₁ξ + p₂ξ² of the crank and the rod of a slider-crank at the
+/// rigid configuration `states` (`[crank, rod]` from [`crate::kinematics::SliderCrank`]), from
+/// the generic inverse dynamics: the links carry `masses` (uniform μ and their node masses) and
+/// the slider, a block of `slider_mass` at the rod's end, runs on the frictionless guide. The
+/// form [`crate::axial_force`] gives the geometric stiffness.
+pub fn slider_crank_axial(
+    mechanism: &crate::kinematics::SliderCrank,
+    states: &[crate::kinematics::LinkState; 2],
+    masses: &[crate::inverse_dynamics::LinkMass; 2],
+    slider_mass: f64,
+    gravity: Vec2,
+) -> Result<[[f64; 3]; 2], String> {
+    let linkage = crate::topology::shorthand::slider_crank_linkage(mechanism, masses, slider_mass, gravity);
+    let solver = Solver::new(&linkage);
+    let ground = mechanism.ground().angle;
+    let slider = states[1].point(states[1].length);
+    let mut c = Configuration {
+        t: 0.0,
+        q: DVector::zeros(9),
+        qd: DVector::zeros(9),
+        qdd: DVector::zeros(9),
+    };
+    for (k, s) in states.iter().enumerate() {
+        for (v, x) in [
+            (&mut c.q, [s.start[0], s.start[1], s.angle]),
+            (&mut c.qd, [s.start_vel[0], s.start_vel[1], s.omega]),
+        ] {
+            v.rows_mut(3 * k, 3).copy_from_slice(&x);
+        }
+        c.qdd.rows_mut(3 * k, 3).copy_from_slice(&[s.start_acc[0], s.start_acc[1], s.alpha]);
+    }
+    c.q.rows_mut(6, 3).copy_from_slice(&[slider.pos[0], slider.pos[1], ground]);
+    c.qd.rows_mut(6, 2).copy_from_slice(&slider.vel);
+    c.qdd.rows_mut(6, 2).copy_from_slice(&slider.acc);
+    let l = loads(&solver, &body_masses(&linkage), &c).map_err(|e| e.to_string())?;
+    let coeffs = |k: usize| {
+        l.axial[k]
+            .as_ref()
+            .map(|p| p.pieces[0].2)
+            .ok_or_else(|| "a slider-crank link is a beam".to_string())
+    };
+    Ok([coeffs(0)?, coeffs(1)?])
+}

@@ -117,14 +117,6 @@ impl System {
         let mech = mechanism(scene)?;
         crate::checks::full_turn(&mech)?;
         let model = Model::new(scene, mech).map_err(RunError::Model)?;
-        if matches!(mech, AnyMechanism::SliderCrank(_))
-            && (scene.effects.geometric_stiffness || scene.links.values().any(|l| l.geometric_stiffness == Some(true)))
-        {
-            return Err(RunError::Model(
-                "effects.geometric_stiffness: the axial force of the links is known for the four-bar and the driven link only, not yet for the slider-crank"
-                    .into(),
-            ));
-        }
         let fx = &scene.effects;
         let rayleigh = fx.rayleigh();
         let terms = Terms {

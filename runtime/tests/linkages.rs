@@ -674,3 +674,79 @@ fn a_table_drive_of_a_constant_speed_moves_the_linkage_as_the_constant_drive_doe
         assert!((x.qd.clone() - y.qd.clone()).amax() < 1e-9 * omega, "t = {}", x.t);
     }
 }
+
+#[test]
+fn the_slider_crank_has_geometric_stiffness_from_the_generic_axial_force() {
+    // The runtime's axial force of the slider-crank (what K_G takes) against the closed-form
+    // joint forces of inverse_dynamics.rs and the section balance, over a turn.
+    let text = std::fs::read_to_string(scenes().join("slider-crank.toml"))
+        .unwrap()
+        .replace("[effects]\n", "[effects]\ngeometric_stiffness = true\ngravity = [0, \"-9.80665 m/s^2\"]\n");
+    let scene = Scene::parse(&text, "slider-crank.toml").unwrap();
+    let sys = ked_runtime::simulate::System::new(&scene).unwrap();
+    let ked_runtime::kinematics::AnyMechanism::SliderCrank(sc) = sys.model.mechanism else {
+        panic!("a slider-crank")
+    };
+    let masses = ked_runtime::axial_force::link_masses(&sys.model, true);
+    let mu = sys.model.links[0].mass_per_length;
+    let slider = 0.1 * 4.448_221_615_260_5 / STANDARD_GRAVITY;
+    let g = [0.0, -STANDARD_GRAVITY];
+    let period = std::f64::consts::TAU / scene.drive.speed.0;
+    let (mut worst, mut scale): (f64, f64) = (0.0, 0.0);
+    for i in 0..72 {
+        let (_, states) = sys.states(period * i as f64 / 72.0).unwrap();
+        let p = ked_runtime::axial_force::axial_forces(&sys.model, &states, &masses, g).unwrap();
+        let st = [states[0], states[1]];
+        let closed = slider_crank_loads(&sc, &st, &[LinkMass::uniform(mu); 2], slider, g).unwrap();
+        let starts = [
+            ked_runtime::inverse_dynamics::Load {
+                force: closed.crank_pivot,
+                moment: closed.torque,
+            },
+            ked_runtime::inverse_dynamics::Load {
+                force: closed.crank_pin,
+                moment: 0.0,
+            },
+        ];
+        scale = scale.max(max_abs(&closed.crank_pin));
+        for k in 0..2 {
+            for frac in [0.0, 0.5, 1.0 - 1e-9] {
+                let xi = frac * st[k].length;
+                let generic = ked_runtime::axial_force::at(&p[k], xi);
+                worst = worst.max((generic - closed_axial(&st[k], &LinkMass::uniform(mu), g, starts[k], xi)).abs());
+            }
+        }
+    }
+    eprintln!("slider-crank axial force for K_G: largest difference {worst:e} N of {scale:.3} N");
+    assert!(scale > 10.0 && worst <= 1e-12 * scale, "{worst:e} of {scale}");
+
+    // And `ked run` takes it, with and without K_G (the bundled scene, no gravity): the rod's
+    // peak midspan strain changes (measured: 111.6 without, 108.5 microstrain with).
+    let dir = std::env::temp_dir().join(format!("ked-slider-kg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bundled = std::fs::read_to_string(scenes().join("slider-crank.toml")).unwrap();
+    let mut peaks = Vec::new();
+    for (name, text) in [
+        ("plain", bundled.clone()),
+        ("kg", bundled.replace("[effects]\n", "[effects]\ngeometric_stiffness = true\n")),
+    ] {
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, &text).unwrap();
+        let out = dir.join(name);
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_ked"))
+            .args(["run", path.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(run.status.success(), "{name}: {}", String::from_utf8_lossy(&run.stderr));
+        let stdout = String::from_utf8_lossy(&run.stdout).to_string();
+        let line = stdout
+            .lines()
+            .find(|l| l.contains("coupler: midspan bending strain"))
+            .unwrap_or_else(|| panic!("{stdout}"));
+        let peak: f64 = line.split("strain").nth(1).unwrap().split('/').next().unwrap().trim().parse().unwrap();
+        peaks.push(peak);
+    }
+    eprintln!("slider-crank rod peak midspan strain: {} without K_G, {} with", peaks[0], peaks[1]);
+    assert!(peaks[0] > 0.0 && (peaks[0] - peaks[1]).abs() > 1e-3 * peaks[0], "{peaks:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

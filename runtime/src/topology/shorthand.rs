@@ -225,3 +225,103 @@ pub fn expand(scene: &Scene) -> Result<Linkage, String> {
     linkage.validate().map_err(|e| e.to_string())?;
     Ok(linkage)
 }
+
+/// A slider-crank with the given link masses (uniform μ and node masses, as point masses at
+/// the links' ends) and a slider block of `slider_mass`, for the generic inverse dynamics of a
+/// configuration the closed form computed (no section: the beams carry μ as their density
+/// over a unit section).
+pub fn slider_crank_linkage(mechanism: &SliderCrank, masses: &[crate::inverse_dynamics::LinkMass; 2], slider_mass: f64, gravity: Vec2) -> Linkage {
+    let l = mechanism.lengths();
+    let g = mechanism.ground();
+    let unit_section = |mu: f64| Section {
+        width: 1.0,
+        depth: 1.0,
+        density: mu,
+        youngs_modulus: 1.0,
+    };
+    let beam = |name: &str, length: f64, mu: f64| Link {
+        name: name.into(),
+        kind: LinkKind::Beam {
+            length,
+            section: unit_section(mu),
+            flexible: false,
+            elements: None,
+            element: None,
+            effects: LinkEffects::default(),
+        },
+        points: vec![
+            Point {
+                name: "start".into(),
+                at: [0.0, 0.0],
+            },
+            Point {
+                name: "end".into(),
+                at: [length, 0.0],
+            },
+        ],
+    };
+    let (s, c) = g.angle.sin_cos();
+    let guide = [g.origin[0] - s * l.offset, g.origin[1] + c * l.offset];
+    let links = vec![
+        beam("input", l.crank, masses[0].per_length),
+        beam("coupler", l.rod, masses[1].per_length),
+        Link {
+            name: "slider".into(),
+            kind: LinkKind::Block {
+                mass: slider_mass,
+                inertia: 0.0,
+            },
+            points: vec![Point {
+                name: "center".into(),
+                at: [0.0, 0.0],
+            }],
+        },
+    ];
+    let joints = vec![
+        pin("M", side(None, g.origin, "ground"), side(Some(0), [0.0, 0.0], "input.start"), g.origin),
+        pin(
+            "A",
+            side(Some(0), [l.crank, 0.0], "input.end"),
+            side(Some(1), [0.0, 0.0], "coupler.start"),
+            g.origin,
+        ),
+        pin(
+            "B",
+            side(Some(1), [l.rod, 0.0], "coupler.end"),
+            side(Some(2), [0.0, 0.0], "slider.center"),
+            guide,
+        ),
+        Joint {
+            name: "slide".into(),
+            kind: JointKind::Prismatic { angle: g.angle },
+            a: side(None, guide, "ground"),
+            b: side(Some(2), [0.0, 0.0], "slider.center"),
+            assembly: Some(guide),
+        },
+    ];
+    let mut point_masses = Vec::new();
+    for (k, (m, length)) in masses.iter().zip([l.crank, l.rod]).enumerate() {
+        for (mass, at) in [(m.start_mass, 0.0), (m.end_mass, length)] {
+            if mass != 0.0 {
+                point_masses.push(LumpedMass {
+                    at: MassAt::Point { link: k, point: [at, 0.0] },
+                    mass,
+                    on: None,
+                });
+            }
+        }
+    }
+    Linkage {
+        title: "slider-crank".into(),
+        links,
+        joints,
+        drives: vec![Drive {
+            name: "drive".into(),
+            link: 0,
+            relative_to: Body::Ground,
+            law: DriveLaw::Constant { start_angle: 0.0, speed: 1.0 },
+        }],
+        masses: point_masses,
+        gravity,
+    }
+}
