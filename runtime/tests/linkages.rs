@@ -517,7 +517,10 @@ fn scene_errors_name_file_line_field_and_value() {
     // A unit of another dimension is refused, naming both (issue 11's rule, here too).
     let bad = text.replace("name = \"rocker\"\nlength = \"150 mm\"", "name = \"rocker\"\nlength = \"150 kg\"");
     let msg = topology::scene::parse(&bad, "w.toml").unwrap_err().to_string();
-    assert!(msg.contains("link 'rocker'.length") && msg.contains("'kg'") && msg.contains("a length"), "{msg}");
+    assert!(
+        msg.contains("link 'rocker'.length") && msg.contains("'kg'") && msg.contains("a length"),
+        "{msg}"
+    );
 
     let i = text.find("[[drive]]").unwrap();
     let j = text[i..].find("# Bearings").unwrap();

@@ -861,7 +861,11 @@ fn generate_embedded(lang: Lang, check: bool, out: Option<PathBuf>, continuity: 
     let specs = if continuity.is_empty() {
         CHECKED_IN.to_vec()
     } else {
-        continuity.iter().map(|&k| ElementSpec::new(k, axial)).collect::<Result<Vec<_>, _>>().map_err(input)?
+        continuity
+            .iter()
+            .map(|&k| ElementSpec::new(k, axial))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(input)?
     };
     if !check {
         // The output directory follows the rule of every command's: new, empty or ked's own.
