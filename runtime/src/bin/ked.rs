@@ -589,10 +589,12 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
         } => run_scene(
             &scene,
             &out,
-            integrator,
-            step_deg,
-            max_revolutions,
-            steady_state,
+            RunOverrides {
+                integrator,
+                step_deg,
+                max_revolutions,
+                steady_state,
+            },
             quiet,
             ked_runtime::outputs::Visuals { magnify, vtk },
         ),
@@ -979,16 +981,27 @@ fn kernel_values(element: ElementName, block: BlockName, frame: Frame, set: &str
     Ok(ExitCode::SUCCESS)
 }
 
-fn run_scene(
-    path: &std::path::Path,
-    out: &std::path::Path,
+/// What `ked run`'s flags change in the scene.
+struct RunOverrides {
     integrator: Option<String>,
     step_deg: Option<f64>,
     max_revolutions: Option<usize>,
     steady_state: Option<String>,
+}
+
+fn run_scene(
+    path: &std::path::Path,
+    out: &std::path::Path,
+    overrides: RunOverrides,
     quiet: bool,
     visuals: ked_runtime::outputs::Visuals,
 ) -> Result<ExitCode, Failure> {
+    let RunOverrides {
+        integrator,
+        step_deg,
+        max_revolutions,
+        steady_state,
+    } = overrides;
     if let Some(m) = visuals.magnify {
         if !(m.is_finite() && m > 0.0) {
             return Err(input(format!("--magnify {m}: not a positive finite factor")));
