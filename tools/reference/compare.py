@@ -1,0 +1,137 @@
+"""Compares ked's midspan strains with the Exudyn reference (results/*.csv from run_reference.py).
+
+    cargo build --release --bin ked
+    python3 tools/reference/compare.py [--ked target/release/ked] [--markdown]
+
+For each reference case (speed, damping ratio) it writes a copy of hossne-fourbar-beta.toml with
+that speed and rayleigh_beta (and geometric_stiffness on, then off), runs
+`ked run SCENE --out TMPDIR --quiet`, reads ked's strains.csv (long format: crank_deg, link,
+bending_ustrain, axial_ustrain, every step of the steady revolution) and prints per link:
+
+- the peaks (+/-) of ked over every step, and of the reference over every step (results/cases.csv);
+- the largest pointwise difference |ked - ref| over the 8-degree crank angles of the reference
+  CSV, relative to the reference's peak magnitude;
+- the correlation (Pearson) of the two waveforms at those angles.
+"""
+
+import argparse
+import csv
+import math
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+import fourbar  # noqa: E402
+import run_reference  # noqa: E402
+
+LINKS = ("coupler", "output")
+
+
+def scene_text(rpm, zeta, geometric):
+    s = open(os.path.join(HERE, "hossne-fourbar-beta.toml")).read()
+    s, n1 = re.subn(r'(?m)^speed = ".*"$', f'speed = "{rpm} rpm"', s)
+    s, n2 = re.subn(r"(?m)^rayleigh_beta = .*$", f"rayleigh_beta = {fourbar.beta_for(zeta)!r}", s)
+    s, n3 = re.subn(r"(?m)^geometric_stiffness = .*$", f"geometric_stiffness = {'true' if geometric else 'false'}", s)
+    if (n1, n2, n3) != (1, 1, 1):
+        raise SystemExit("hossne-fourbar-beta.toml: expected one line each of speed, rayleigh_beta, geometric_stiffness")
+    return s
+
+
+def run_ked(ked, rpm, zeta, geometric):
+    with tempfile.TemporaryDirectory() as tmp:
+        scene = os.path.join(tmp, "scene.toml")
+        with open(scene, "w") as f:
+            f.write(scene_text(rpm, zeta, geometric))
+        out = os.path.join(tmp, "out")
+        r = subprocess.run([ked, "run", scene, "--out", out, "--quiet"], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise SystemExit(f"ked run failed (rpm {rpm}, zeta {zeta}, geometric {geometric}):\n{r.stderr}")
+        rows = list(csv.DictReader(open(os.path.join(out, "strains.csv"))))
+    data = {k: {} for k in LINKS}
+    for row in rows:
+        if row["link"] in data:
+            data[row["link"]][float(row["crank_deg"])] = (float(row["bending_ustrain"]), float(row["axial_ustrain"]))
+    return data
+
+
+def reference(rpm, zeta):
+    path = os.path.join(HERE, "results", run_reference.case_name(rpm, zeta))
+    if not os.path.exists(path):
+        return None, None
+    rows = list(csv.DictReader(open(path)))
+    peaks = None
+    summary = os.path.join(HERE, "results", "cases.csv")
+    for row in csv.DictReader(open(summary)):
+        if (
+            float(row["rpm"]) == rpm
+            and float(row["zeta"]) == zeta
+            and int(row["elements_per_link"]) == run_reference.PRODUCTION_ELEMENTS
+            and float(row["step_deg"]) == run_reference.PRODUCTION_STEP
+        ):
+            peaks = {k: (float(row[f"{k}_bending_max"]), float(row[f"{k}_bending_min"])) for k in LINKS}
+    return rows, peaks
+
+
+def compare(ked_data, ref_rows, ref_peaks, link, col="bending"):
+    deg = [float(r["crank_deg"]) for r in ref_rows]
+    ref = np.array([float(r[f"{link}_{col}_ustrain"]) for r in ref_rows])
+    k_at = []
+    for d in deg:
+        key = min(ked_data[link], key=lambda x: abs(x - d))
+        if abs(key - d) > 1e-6:
+            raise SystemExit(f"ked's strains.csv has no sample at {d} deg")
+        k_at.append(ked_data[link][key][0 if col == "bending" else 1])
+    k_at = np.array(k_at)
+    all_k = np.array([v[0 if col == "bending" else 1] for v in ked_data[link].values()])
+    ref_peak = max(abs(ref_peaks[link][0]), abs(ref_peaks[link][1])) if (ref_peaks and col == "bending") else np.max(np.abs(ref))
+    diff = np.max(np.abs(k_at - ref)) / ref_peak
+    corr = float(np.corrcoef(k_at, ref)[0, 1])
+    return all_k.max(), all_k.min(), diff, corr
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--ked", default=os.path.join(ROOT, "target", "release", "ked"))
+    args = ap.parse_args()
+    if not os.path.exists(args.ked):
+        raise SystemExit(f"{args.ked} not found: cargo build --release --bin ked")
+    print("| rpm | ζ | link | reference + / − | ked with K_G + / − | max diff / ref peak | corr | ked without K_G + / − | max diff / ref peak | corr |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    axial = []
+    for zeta in run_reference.ZETAS:
+        for rpm in run_reference.SPEEDS:
+            rows, peaks = reference(rpm, zeta)
+            if rows is None:
+                print(f"| {rpm} | {zeta * 100:g} % | – | no reference CSV | | | | | | |")
+                continue
+            with_kg = run_ked(args.ked, rpm, zeta, True)
+            without = run_ked(args.ked, rpm, zeta, False)
+            for link in LINKS:
+                a = compare(with_kg, rows, peaks, link)
+                b = compare(without, rows, peaks, link)
+                rp = peaks[link] if peaks else (float("nan"), float("nan"))
+                print(
+                    f"| {rpm} | {zeta * 100:g} % | {link} | {rp[0]:.1f} / {rp[1]:.1f} | {a[0]:.1f} / {a[1]:.1f} | {a[2] * 100:.1f} % | {a[3]:.3f} "
+                    f"| {b[0]:.1f} / {b[1]:.1f} | {b[2] * 100:.1f} % | {b[3]:.3f} |",
+                    flush=True,
+                )
+                ax = compare(with_kg, rows, peaks, link, "axial")
+                axial.append((rpm, zeta, link, np.max(np.abs([float(r[f"{link}_axial_ustrain"]) for r in rows])), ax[2], ax[3]))
+    print()
+    print("Axial midspan strain (ked with K_G against the reference, at the 8° angles):")
+    print()
+    print("| rpm | ζ | link | reference peak |ε| µε | max diff / ref peak | corr |")
+    print("|---|---|---|---|---|---|")
+    for rpm, zeta, link, p, d, c in axial:
+        print(f"| {rpm} | {zeta * 100:g} % | {link} | {p:.1f} | {d * 100:.1f} % | {c:.3f} |")
+
+
+if __name__ == "__main__":
+    main()
