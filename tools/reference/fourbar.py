@@ -101,20 +101,30 @@ def rigid_fourbar(theta, omega):
     return A, B, Q, t2, t3, w2, w3
 
 
-def midspan_points(n):
-    """(element index, local x) pairs whose average is the midspan value of a link of n elements."""
+def midspan_points(n, estimator="mid"):
+    """(element index, fraction of the element) pairs whose average is the midspan value of a link of n elements.
+
+    n odd: the centre of the middle element (x = L/2 exactly). n even, estimator "mid": the
+    centres of the two middle elements (x = L/2 -+ h/2); their mean is the value at L/2 to
+    O(h^2), and element centres are where the cubic element's curvature is most accurate.
+    n even, estimator "node": the two sides of the midspan node (what ked does at a node);
+    the curvature of C1 cubic elements jumps there and its one-sided values are O(h).
+    """
     if n % 2 == 1:
         return [(n // 2, 0.5)]
-    return [(n // 2 - 1, 1.0), (n // 2, 0.0)]
+    if estimator == "node":
+        return [(n // 2 - 1, 1.0), (n // 2, 0.0)]
+    return [(n // 2 - 1, 0.5), (n // 2, 0.5)]
 
 
 class FourBar:
-    def __init__(self, rpm, zeta, n_el, step_deg, rigid_start_deg=0.0):
+    def __init__(self, rpm, zeta, n_el, step_deg, rigid_start_deg=0.0, locked=False):
+        """locked: the crank held at rigid_start_deg by a position-level constraint (for modes.py)."""
         self.rpm, self.zeta, self.n = rpm, zeta, n_el
         self.omega = rpm * 2 * math.pi / 60.0
         self.step_deg = step_deg
         self.steps_per_rev = int(round(360.0 / step_deg))
-        self.dt = (2 * math.pi / self.omega) / self.steps_per_rev
+        self.dt = (2 * math.pi / self.omega) / self.steps_per_rev if self.omega else float("nan")
         beta = beta_for(zeta)
         self.beta = beta
         SC = exu.SystemContainer()
@@ -132,7 +142,10 @@ class FourBar:
         gnode = mbs.AddNode(NodePointGround())
         m_gcoord = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=gnode, coordinate=0))
         m_crank_rot = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=crank_node, coordinate=2))
-        mbs.AddObject(ObjectConnectorCoordinate(markerNumbers=[m_gcoord, m_crank_rot], offset=self.omega, velocityLevel=True))
+        if locked:
+            mbs.AddObject(ObjectConnectorCoordinate(markerNumbers=[m_gcoord, m_crank_rot], offset=0.0))
+        else:
+            mbs.AddObject(ObjectConnectorCoordinate(markerNumbers=[m_gcoord, m_crank_rot], offset=self.omega, velocityLevel=True))
         m_crank_A = mbs.AddMarker(MarkerBodyPosition(bodyNumber=crank, localPosition=[CRANK, 0, 0]))
 
         def link(P, phi, wphi, vP, length):
@@ -183,14 +196,14 @@ class FourBar:
         self.sensors = {}
         for name, elems in self.links.items():
             le = (COUPLER if name == "coupler" else ROCKER) / n_el
-            pts = midspan_points(n_el)
-            self.sensors[name] = [
-                (
-                    mbs.AddSensor(SensorBody(bodyNumber=elems[i], localPosition=[x * le, 0, 0], outputVariableType=exu.OutputVariableType.CurvatureLocal, storeInternal=True, writeToFile=False)),
-                    mbs.AddSensor(SensorBody(bodyNumber=elems[i], localPosition=[x * le, 0, 0], outputVariableType=exu.OutputVariableType.StrainLocal, storeInternal=True, writeToFile=False)),
-                )
-                for i, x in pts
-            ]
+            for est in ("mid", "node"):
+                self.sensors[(name, est)] = [
+                    (
+                        mbs.AddSensor(SensorBody(bodyNumber=elems[i], localPosition=[x * le, 0, 0], outputVariableType=exu.OutputVariableType.CurvatureLocal, storeInternal=True, writeToFile=False)),
+                        mbs.AddSensor(SensorBody(bodyNumber=elems[i], localPosition=[x * le, 0, 0], outputVariableType=exu.OutputVariableType.StrainLocal, storeInternal=True, writeToFile=False)),
+                    )
+                    for i, x in midspan_points(n_el, est)
+                ]
         mbs.Assemble()
         self.crank_node = crank_node
         self.dofs = len(mbs.systemData.GetODE2Coordinates())
@@ -247,7 +260,9 @@ class FourBar:
 def steady(rpm, zeta, n_el, step_deg, tol=1e-3, chunk=2, max_revs=200, log=print):
     """Runs until two successive revolutions agree within tol of their peak (bending, both links).
 
-    Returns (crank_deg, {link: (bending, axial)} over the steady revolution, revolutions, change, wall per rev).
+    Returns (crank_deg, {(link, estimator): (bending, axial)} over the steady revolution,
+    revolutions, change, wall per rev, model); estimator "mid" is the reference's value
+    (see midspan_points), "node" the one-sided average at the midspan node for even n.
     """
     fb = FourBar(rpm, zeta, n_el, step_deg)
     spr = fb.steps_per_rev
@@ -259,13 +274,13 @@ def steady(rpm, zeta, n_el, step_deg, tol=1e-3, chunk=2, max_revs=200, log=print
         walls.append(wall / chunk)
         done += chunk
         # The stored data are the steps of this chunk (the continuation restarts the store).
-        tt, _, _ = out["coupler"]
+        tt, _, _ = out[("coupler", "mid")]
         tt = tt[-chunk * spr :]
         revs = {k: (b[-chunk * spr :].reshape(chunk, spr), a[-chunk * spr :].reshape(chunk, spr)) for k, (_, b, a) in out.items()}
         for r in range(chunk):
             cur = {k: (v[0][r], v[1][r]) for k, v in revs.items()}
             if prev is not None:
-                change = max(np.max(np.abs(cur[k][0] - prev[k][0])) / np.max(np.abs(cur[k][0])) for k in cur)
+                change = max(np.max(np.abs(cur[k][0] - prev[k][0])) / np.max(np.abs(cur[k][0])) for k in cur if k[1] == "mid")
                 if change < tol:
                     rev_no = done - chunk + r + 1
                     # samples at the ends of steps 1..spr: crank angle (i+1)*step within the turn

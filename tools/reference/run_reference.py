@@ -23,7 +23,7 @@ import fourbar  # noqa: E402
 HERE = os.path.dirname(os.path.abspath(__file__))
 SPEEDS = [95, 150, 241, 300, 340, 373]
 ZETAS = [0.02, 0.005]
-PRODUCTION_ELEMENTS = 4
+PRODUCTION_ELEMENTS = 9
 PRODUCTION_STEP = 0.16
 
 
@@ -49,7 +49,8 @@ def main():
             w.writerow(
                 ["rpm", "zeta", "beta_s", "elements_per_link", "step_deg", "dofs", "revolutions", "steady_change", "drive_error_rad",
                  "coupler_bending_max", "coupler_bending_min", "output_bending_max", "output_bending_min",
-                 "coupler_axial_max", "coupler_axial_min", "output_axial_max", "output_axial_min", "wall_s_per_rev"]
+                 "coupler_axial_max", "coupler_axial_min", "output_axial_max", "output_axial_min",
+                 "coupler_bending_node_max", "coupler_bending_node_min", "output_bending_node_max", "output_bending_node_min", "wall_s_per_rev"]
             )
         for rpm in args.rpm:
             rpm = int(rpm) if float(rpm).is_integer() else rpm
@@ -58,12 +59,15 @@ def main():
                     for step in args.steps:
                         print(f"rpm {rpm} zeta {zeta} elements {n} step {step}", flush=True)
                         deg, cur, revs, change, wall, fb = fourbar.steady(rpm, zeta, n, step, tol=args.tol, log=lambda m: print(m, flush=True))
-                        u = {k: (b * 1e6, a * 1e6) for k, (b, a) in cur.items()}
+                        u = {k: (b * 1e6, a * 1e6) for (k, est), (b, a) in cur.items() if est == "mid"}
+                        node = {k: (b * 1e6, a * 1e6) for (k, est), (b, a) in cur.items() if est == "node"}
                         row = [rpm, zeta, f"{fb.beta:.6e}", n, step, fb.dofs, revs, f"{change:.3e}", f"{fb.drive_error:.2e}"]
                         for k in ("coupler", "output"):
                             row += [f"{u[k][0].max():.3f}", f"{u[k][0].min():.3f}"]
                         for k in ("coupler", "output"):
                             row += [f"{u[k][1].max():.3f}", f"{u[k][1].min():.3f}"]
+                        for k in ("coupler", "output"):
+                            row += [f"{node[k][0].max():.3f}", f"{node[k][0].min():.3f}"]
                         row.append(f"{wall:.3f}")
                         w.writerow(row)
                         fsum.flush()
