@@ -34,21 +34,22 @@ import run_reference  # noqa: E402
 LINKS = ("coupler", "output")
 
 
-def scene_text(rpm, zeta, geometric):
+def scene_text(rpm, zeta, geometric, elements):
     s = open(os.path.join(HERE, "hossne-fourbar-beta.toml")).read()
+    s, n0 = re.subn(r"(?m)^elements_per_link = .*$", f"elements_per_link = {elements}", s)
     s, n1 = re.subn(r'(?m)^speed = ".*"$', f'speed = "{rpm} rpm"', s)
     s, n2 = re.subn(r"(?m)^rayleigh_beta = .*$", f"rayleigh_beta = {fourbar.beta_for(zeta)!r}", s)
     s, n3 = re.subn(r"(?m)^geometric_stiffness = .*$", f"geometric_stiffness = {'true' if geometric else 'false'}", s)
-    if (n1, n2, n3) != (1, 1, 1):
-        raise SystemExit("hossne-fourbar-beta.toml: expected one line each of speed, rayleigh_beta, geometric_stiffness")
+    if (n0, n1, n2, n3) != (1, 1, 1, 1):
+        raise SystemExit("hossne-fourbar-beta.toml: expected one line each of elements_per_link, speed, rayleigh_beta, geometric_stiffness")
     return s
 
 
-def run_ked(ked, rpm, zeta, geometric):
+def run_ked(ked, rpm, zeta, geometric, elements):
     with tempfile.TemporaryDirectory() as tmp:
         scene = os.path.join(tmp, "scene.toml")
         with open(scene, "w") as f:
-            f.write(scene_text(rpm, zeta, geometric))
+            f.write(scene_text(rpm, zeta, geometric, elements))
         out = os.path.join(tmp, "out")
         r = subprocess.run([ked, "run", scene, "--out", out, "--quiet"], capture_output=True, text=True)
         if r.returncode != 0:
@@ -99,20 +100,24 @@ def compare(ked_data, ref_rows, ref_peaks, link, col="bending"):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--ked", default=os.path.join(ROOT, "target", "release", "ked"))
+    ap.add_argument("--ked-elements", type=int, default=1, help="ked's elements per link (the bundled scene: 1 quintic)")
+    ap.add_argument("--rpm", type=int, nargs="*", default=run_reference.SPEEDS)
     args = ap.parse_args()
+    print(f"ked: {args.ked_elements} quintic element(s) per link; reference: {run_reference.PRODUCTION_ELEMENTS} ANCF cable elements per link, step {run_reference.PRODUCTION_STEP} deg")
+    print()
     if not os.path.exists(args.ked):
         raise SystemExit(f"{args.ked} not found: cargo build --release --bin ked")
     print("| rpm | ζ | link | reference + / − | ked with K_G + / − | max diff / ref peak | corr | ked without K_G + / − | max diff / ref peak | corr |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     axial = []
     for zeta in run_reference.ZETAS:
-        for rpm in run_reference.SPEEDS:
+        for rpm in args.rpm:
             rows, peaks = reference(rpm, zeta)
             if rows is None:
                 print(f"| {rpm} | {zeta * 100:g} % | – | no reference CSV | | | | | | |")
                 continue
-            with_kg = run_ked(args.ked, rpm, zeta, True)
-            without = run_ked(args.ked, rpm, zeta, False)
+            with_kg = run_ked(args.ked, rpm, zeta, True, args.ked_elements)
+            without = run_ked(args.ked, rpm, zeta, False, args.ked_elements)
             for link in LINKS:
                 a = compare(with_kg, rows, peaks, link)
                 b = compare(without, rows, peaks, link)
