@@ -11,11 +11,13 @@ bending_ustrain, axial_ustrain, every step of the steady revolution) and prints 
 - the peaks (+/-) of ked over every step, and of the reference over every step (results/cases.csv);
 - the largest pointwise difference |ked - ref| over the 8-degree crank angles of the reference
   CSV, relative to the reference's peak magnitude;
-- the correlation (Pearson) of the two waveforms at those angles.
+- the correlation (Pearson) of the two waveforms at those angles;
+- ked's largest elastic deflection over link length (summary.json, with geometric stiffness).
 """
 
 import argparse
 import csv
+import json
 import math
 import os
 import re
@@ -55,11 +57,13 @@ def run_ked(ked, rpm, zeta, geometric, elements):
         if r.returncode != 0:
             raise SystemExit(f"ked run failed (rpm {rpm}, zeta {zeta}, geometric {geometric}):\n{r.stderr}")
         rows = list(csv.DictReader(open(os.path.join(out, "strains.csv"))))
+        summary = json.load(open(os.path.join(out, "summary.json")))
     data = {k: {} for k in LINKS}
     for row in rows:
         if row["link"] in data:
-            data[row["link"]][float(row["crank_deg"])] = (float(row["bending_ustrain"]), float(row["axial_ustrain"]))
-    return data
+            # ked labels the last step of the steady revolution 0 or 360: one angle.
+            data[row["link"]][round(float(row["crank_deg"]), 6) % 360.0] = (float(row["bending_ustrain"]), float(row["axial_ustrain"]))
+    return data, summary["max_deflection_over_length"]
 
 
 def reference(rpm, zeta):
@@ -107,23 +111,23 @@ def main():
     print()
     if not os.path.exists(args.ked):
         raise SystemExit(f"{args.ked} not found: cargo build --release --bin ked")
-    print("| rpm | ζ | link | reference + / − | ked with K_G + / − | max diff / ref peak | corr | ked without K_G + / − | max diff / ref peak | corr |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| rpm | ζ | ked's deflection / length | link | reference + / − | ked with K_G + / − | max diff / ref peak | corr | ked without K_G + / − | max diff / ref peak | corr |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     axial = []
     for zeta in run_reference.ZETAS:
         for rpm in args.rpm:
             rows, peaks = reference(rpm, zeta)
             if rows is None:
-                print(f"| {rpm} | {zeta * 100:g} % | – | no reference CSV | | | | | | |")
+                print(f"| {rpm} | {zeta * 100:g} % | | – | no reference CSV | | | | | | |")
                 continue
-            with_kg = run_ked(args.ked, rpm, zeta, True, args.ked_elements)
-            without = run_ked(args.ked, rpm, zeta, False, args.ked_elements)
+            with_kg, defl = run_ked(args.ked, rpm, zeta, True, args.ked_elements)
+            without, _ = run_ked(args.ked, rpm, zeta, False, args.ked_elements)
             for link in LINKS:
                 a = compare(with_kg, rows, peaks, link)
                 b = compare(without, rows, peaks, link)
                 rp = peaks[link] if peaks else (float("nan"), float("nan"))
                 print(
-                    f"| {rpm} | {zeta * 100:g} % | {link} | {rp[0]:.1f} / {rp[1]:.1f} | {a[0]:.1f} / {a[1]:.1f} | {a[2] * 100:.1f} % | {a[3]:.3f} "
+                    f"| {rpm} | {zeta * 100:g} % | {defl * 100:.2f} % | {link} | {rp[0]:.1f} / {rp[1]:.1f} | {a[0]:.1f} / {a[1]:.1f} | {a[2] * 100:.1f} % | {a[3]:.3f} "
                     f"| {b[0]:.1f} / {b[1]:.1f} | {b[2] * 100:.1f} % | {b[3]:.3f} |",
                     flush=True,
                 )
