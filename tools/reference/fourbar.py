@@ -76,6 +76,9 @@ EA, EI, RHOA = YOUNG * AREA, YOUNG * INERTIA, DENSITY * AREA
 DAMPING_FREQ_HZ = 75.0
 NEWTON_RTOL = 1e-8
 SHOW_HINTS = False
+# Full Newton (a fresh Jacobian every iteration) for the reference; timing.py can switch to
+# Exudyn's default modified Newton (Jacobian kept while it converges) to time the peer at its best.
+MODIFIED_NEWTON = False
 
 
 def beta_for(zeta):
@@ -225,7 +228,7 @@ class FourBar:
         ga.computeInitialAccelerations = True
         ti.newton.relativeTolerance = NEWTON_RTOL
         ti.newton.absoluteTolerance = 1e-12
-        ti.newton.useModifiedNewton = False
+        ti.newton.useModifiedNewton = MODIFIED_NEWTON
         s.solutionSettings.writeSolutionToFile = False
         s.solutionSettings.sensorsWritePeriod = self.dt * 0.999
         s.solutionSettings.writeInitialValues = False

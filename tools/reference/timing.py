@@ -18,6 +18,7 @@ shared, so only the ratios within one run mean much. Writes results/timing.csv.
 
 import argparse
 import csv
+import json
 import os
 import re
 import statistics
@@ -50,10 +51,11 @@ def ked_rev(ked, n):
         r = subprocess.run([ked, "run", scene, "--out", os.path.join(tmp, "out")], capture_output=True, text=True)
         if r.returncode != 0:
             raise SystemExit(f"ked run failed at {n} elements per link:\n{r.stderr}")
+        dofs = json.load(open(os.path.join(tmp, "out", "summary.json")))["dofs"]
         m = re.search(r"steady after (\d+) revolutions \((\d+) steps, ([0-9.]+) s\)", r.stdout + r.stderr)
         if not m:
             raise SystemExit(f"cannot read ked's run time:\n{r.stdout}\n{r.stderr}")
-        return float(m.group(3)) / int(m.group(1))
+        return float(m.group(3)) / int(m.group(1)), dofs
 
 
 def main():
@@ -61,28 +63,31 @@ def main():
     ap.add_argument("--elements", type=int, nargs="*", default=[1, 2, 4, 8, 16, 32])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--ked", default=os.path.join(ROOT, "target", "release", "ked"))
+    ap.add_argument("--modified-newton", action="store_true", help="Exudyn's modified Newton (its default) instead of full Newton")
+    ap.add_argument("--csv", default=os.path.join(HERE, "results", "timing.csv"))
     args = ap.parse_args()
+    fourbar.MODIFIED_NEWTON = args.modified_newton
     rows = []
     for n in args.elements:
         ex, kd = [], []
         for _ in range(args.repeats):
             t, dofs = exudyn_rev(n)
             ex.append(t)
-            kd.append(ked_rev(args.ked, n))
-        row = (n, dofs, statistics.median(ex), statistics.median(kd))
-        print(f"n {n}: Exudyn {dofs} ODE2 coordinates, {row[2] * 1e3:.0f} ms/rev (runs {[round(x, 3) for x in ex]}); ked {row[3] * 1e3:.1f} ms/rev (runs {[round(x, 4) for x in kd]})", flush=True)
+            t_ked, ked_dofs = ked_rev(args.ked, n)
+            kd.append(t_ked)
+        row = (n, dofs, ked_dofs, statistics.median(ex), statistics.median(kd))
+        print(f"n {n}: Exudyn {dofs} ODE2 coordinates, {row[3] * 1e3:.0f} ms/rev (runs {[round(x, 3) for x in ex]}); ked {ked_dofs} DOFs, {row[4] * 1e3:.1f} ms/rev (runs {[round(x, 4) for x in kd]})", flush=True)
         rows.append(row)
-    path = os.path.join(HERE, "results", "timing.csv")
-    with open(path, "w", newline="") as f:
+    with open(args.csv, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["elements_per_link", "exudyn_ode2_coordinates", "exudyn_s_per_rev", "ked_s_per_rev", "exudyn_over_ked"])
-        for n, d, e, k in rows:
-            w.writerow([n, d, f"{e:.4f}", f"{k:.5f}", f"{e / k:.1f}"])
+        w.writerow(["elements_per_link", "exudyn_ode2_coordinates", "ked_dofs", "exudyn_s_per_rev", "ked_s_per_rev", "exudyn_over_ked"])
+        for n, d, kd_, e, k in rows:
+            w.writerow([n, d, kd_, f"{e:.4f}", f"{k:.5f}", f"{e / k:.2f}"])
     print()
-    print("| elements per link | Exudyn ODE2 coordinates | Exudyn ms/rev | ked ms/rev | Exudyn / ked |")
-    print("|---|---|---|---|---|")
-    for n, d, e, k in rows:
-        print(f"| {n} | {d} | {e * 1e3:.0f} | {k * 1e3:.1f} | {e / k:.1f} |")
+    print("| elements per link | Exudyn ODE2 coordinates | ked DOFs | Exudyn ms/rev | ked ms/rev | Exudyn / ked |")
+    print("|---|---|---|---|---|---|")
+    for n, d, kd_, e, k in rows:
+        print(f"| {n} | {d} | {kd_} | {e * 1e3:.0f} | {k * 1e3:.1f} | {e / k:.2f} |")
 
 
 if __name__ == "__main__":
