@@ -1,9 +1,10 @@
 """Peer timing for issue 12: Exudyn's wall time per revolution of the four-bar against ked's.
 
-    python3 tools/reference/timing.py [--elements 1 2 4 8 16 32] [--repeats 3]
+    python3 tools/reference/timing.py [--elements 1 2 4 8 16 32] [--repeats 3] [--modified-newton] [--csv PATH]
 
 Exudyn: the model of fourbar.py (ANCF cable elements, Newmark trapezoidal rule, index-2
-constraints, full Newton, relative tolerance 1e-8; dense LU below 200 DOFs, Eigen sparse LU
+constraints, full Newton or with --modified-newton Exudyn's default modified Newton, relative
+tolerance 1e-8; dense LU below 200 DOFs, Eigen sparse LU
 from 200 on), 373 rpm, damping ratio 2 % (beta), step 0.16 deg of crank (ked's bundled step),
 one revolution (2250 steps) from the rigid-body start, the model built and assembled outside
 the timed part; the 2 midspan sensors per link are stored as in the reference runs.
