@@ -488,7 +488,8 @@ fn issue11_a_killed_run_leaves_the_earlier_output_byte_identical_and_no_temporar
     let slow = dir.join("slow.toml");
     std::fs::write(
         &slow,
-        edited("steady_tolerance", "steady_tolerance = 1e-300").replace("max_revolutions = 200", "max_revolutions = 100000"),
+        // Integrated revolution by revolution (shooting would end at once, unclosed).
+        edited("steady_tolerance", "steady_tolerance = 1e-300\nsteady_state = \"integrate\"").replace("max_revolutions = 200", "max_revolutions = 100000"),
     )
     .unwrap();
     for signal in ["TERM", "INT"] {
@@ -580,10 +581,16 @@ fn issue11_each_exit_code_is_distinct_and_documented() {
     assert_eq!(run(&write("bad.toml", &edited("crank =", "crank = \"7 kg\"")), "o2").0, Some(2));
     let (code, stderr) = run(&write("turn.toml", &edited("crank =", "crank = \"12 in\"")), "o3");
     assert_eq!(code, Some(3), "{stderr}");
-    let not_steady = edited("steady_tolerance", "steady_tolerance = 1e-300").replace("max_revolutions = 200", "max_revolutions = 3");
+    let not_steady =
+        edited("steady_tolerance", "steady_tolerance = 1e-300\nsteady_state = \"integrate\"").replace("max_revolutions = 200", "max_revolutions = 3");
     let (code, stderr) = run(&write("steady.toml", &not_steady), "o4");
     assert_eq!(code, Some(4), "{stderr}");
     assert!(stderr.contains("no periodic steady state"), "{stderr}");
+    // Shooting that cannot close to the tolerance is no steady state either.
+    let unclosed = edited("steady_tolerance", "steady_tolerance = 1e-300\nsteady_state = \"shooting\"");
+    let (code, stderr) = run(&write("unclosed.toml", &unclosed), "o4s");
+    assert_eq!(code, Some(4), "{stderr}");
+    assert!(stderr.contains("shooting did not close"), "{stderr}");
     let (code, stderr) = run(&write("ok2.toml", THESIS), "/proc/ked-cannot-write-here");
     assert_eq!(code, Some(6), "{stderr}");
     std::fs::create_dir(dir.join("full")).unwrap();
