@@ -113,8 +113,11 @@ fn issue15_the_strain_field_holds_every_station_and_the_summary_its_peak_over_ea
             let e = &l[key];
             let v = e["value"].as_f64().unwrap();
             if v != 0.0 {
-                assert_eq!(v, num(&row[4]), "{name} {key}");
-                assert_eq!(e["xi_m"].as_f64().unwrap(), num(&row[3]), "{name} {key}");
+                // The same number written twice; read back it may differ by an ulp, since
+                // serde_json's default float parser is not correctly rounded.
+                let same = |a: f64, b: f64| (a - b).abs() <= 4.0 * f64::EPSILON * a.abs().max(b.abs());
+                assert!(same(v, num(&row[4])), "{name} {key}: {v} vs {}", row[4]);
+                assert!(same(e["xi_m"].as_f64().unwrap(), num(&row[3])), "{name} {key}");
                 assert!((e["crank_deg"].as_f64().unwrap() - num(&row[0])).abs() < 1e-6, "{name} {key}");
                 interior_peak |= row[2] != middle(name);
             }
@@ -295,7 +298,7 @@ fn issue15_modes_draw_the_shapes_at_chosen_crank_angles_and_write_them_as_vtk() 
     let out = dir.join("modes");
     let run = ked()
         .args(["modes", scene_path.to_str().unwrap(), "--out", out.to_str().unwrap()])
-        .args(["--step-deg", "30", "--count", "3", "--shapes-at", "20,200", "--shape-count", "2", "--vtk"])
+        .args(["--step-deg", "10", "--count", "3", "--shapes-at", "20,200", "--shape-count", "2", "--vtk"])
         .output()
         .unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
