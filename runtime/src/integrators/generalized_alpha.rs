@@ -165,15 +165,11 @@ impl GeneralizedAlpha {
         Ok(())
     }
 
-    /// Advances every column of `block` from `t` by one step `dt`, with the same evaluation
-    /// instant, effective matrix and update as [`Integrator::advance`], one factorisation
-    /// for all columns.
-    pub fn advance_block(&mut self, dynamics: &mut dyn Dynamics, t: f64, dt: f64, block: &mut Block) -> Result<(), IntegratorError> {
-        assert!(self.started, "advance before start");
-        assert!(dt > 0.0 && dt.is_finite(), "the step must be positive and finite, got {dt}");
+    /// Evaluates the model at the weighted time `t_star` and factors the effective matrix
+    /// (1 − α_m) M + (1 − α_f) γ h C + (1 − α_f) β h² K, for a step and for a block step
+    /// alike; whether it was factored anew.
+    fn factor_effective(&mut self, dynamics: &mut dyn Dynamics, t_star: f64, h: f64) -> Result<bool, IntegratorError> {
         let AlphaParameters { alpha_m, alpha_f, beta, gamma } = self.params;
-        let h = dt;
-        let t_star = t + (1.0 - alpha_f) * h;
         dynamics.evaluate(t_star, &mut self.sys)?;
         let (cm, cc, ck) = (1.0 - alpha_m, (1.0 - alpha_f) * gamma * h, (1.0 - alpha_f) * beta * h * h);
         let LinearSystem { mass, damping, stiffness, .. } = &self.sys;
@@ -192,7 +188,19 @@ impl GeneralizedAlpha {
         if !finite {
             return Err(IntegratorError::NonFinite { time: t_star });
         }
-        self.lu.factor(&self.effective).map_err(|_| IntegratorError::Singular { time: t_star })?;
+        self.lu.factor(&self.effective).map_err(|_| IntegratorError::Singular { time: t_star })
+    }
+
+    /// Advances every column of `block` from `t` by one step `dt`, with the same evaluation
+    /// instant, effective matrix and update as [`Integrator::advance`], one factorisation
+    /// for all columns.
+    pub fn advance_block(&mut self, dynamics: &mut dyn Dynamics, t: f64, dt: f64, block: &mut Block) -> Result<(), IntegratorError> {
+        assert!(self.started, "advance before start");
+        assert!(dt > 0.0 && dt.is_finite(), "the step must be positive and finite, got {dt}");
+        let AlphaParameters { alpha_m, alpha_f, beta, gamma } = self.params;
+        let h = dt;
+        let t_star = t + (1.0 - alpha_f) * h;
+        self.factor_effective(dynamics, t_star, h)?;
         let [mut xt, mut vt, mut r] = std::mem::take(&mut block.work);
         // x̃ = x + (1 − α_f)(h v + (½ − β) h² a),  ṽ = v + (1 − α_f)(1 − γ) h a
         xt.copy_from(&block.x);
@@ -254,26 +262,7 @@ impl Integrator for GeneralizedAlpha {
         let h = dt;
         let t_star = state.t + (1.0 - alpha_f) * h;
         let t_next = state.t + h;
-        dynamics.evaluate(t_star, &mut self.sys)?;
-
-        let (cm, cc, ck) = (1.0 - alpha_m, (1.0 - alpha_f) * gamma * h, (1.0 - alpha_f) * beta * h * h);
-        let LinearSystem { mass, damping, stiffness, .. } = &self.sys;
-        let mut finite = true;
-        for (((s, m), c), k) in self
-            .effective
-            .as_mut_slice()
-            .iter_mut()
-            .zip(mass.as_slice())
-            .zip(damping.as_slice())
-            .zip(stiffness.as_slice())
-        {
-            *s = cm * m + cc * c + ck * k;
-            finite &= s.is_finite();
-        }
-        if !finite {
-            return Err(IntegratorError::NonFinite { time: t_star });
-        }
-        let refactored = self.lu.factor(&self.effective).map_err(|_| IntegratorError::Singular { time: t_star })?;
+        let refactored = self.factor_effective(dynamics, t_star, h)?;
 
         let (x, v, a) = (&state.x, &state.v, &state.a);
         // x̃ = x + (1 − α_f)(h v + (½ − β) h² a),  ṽ = v + (1 − α_f)(1 − γ) h a
@@ -285,7 +274,7 @@ impl Integrator for GeneralizedAlpha {
         // S a_{n+1} = f − α_m M a − C ṽ − K x̃
         self.sys.residual(&self.x, &self.v, &mut self.a);
         if alpha_m != 0.0 {
-            self.a.gemv(-alpha_m, mass, a, 1.0);
+            self.a.gemv(-alpha_m, &self.sys.mass, a, 1.0);
         }
         self.lu.solve_in_place(&mut self.a);
 
