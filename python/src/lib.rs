@@ -1,7 +1,11 @@
 //! `ked._ked`: the native half of the Python package `ked`. It evaluates the checked-in
 //! kernels of `ked-kernels` by block name, with the inputs of `ked kernel --set`, and runs
-//! the exact derivation of `ked-codegen` for `ked derive`'s JSON. The Python half
-//! (`pysrc/ked/__init__.py`) turns the results into NumPy arrays and dicts.
+//! the exact derivation of `ked-codegen` for `ked derive`'s JSON, reads and changes scenes
+//! through `ked-runtime`'s parser and validation ([`scene`]) and runs them ([`analyses`]). The
+//! Python half (`pysrc/ked/`) turns the results into NumPy arrays, result objects and tables.
+
+mod analyses;
+mod scene;
 
 use std::collections::BTreeMap;
 
@@ -109,6 +113,14 @@ fn derive_json(continuity: u32, axial_continuity: u32) -> PyResult<String> {
 fn _ked(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(kernel, m)?)?;
     m.add_function(wrap_pyfunction!(derive_json, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::scene_load, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::scene_from_text, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::scene_from_dict, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::scene_set, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::scene_json, m)?)?;
+    m.add_function(wrap_pyfunction!(analyses::run, m)?)?;
+    m.add_function(wrap_pyfunction!(analyses::modes, m)?)?;
+    m.add_function(wrap_pyfunction!(analyses::effects, m)?)?;
     m.add("INPUTS", INPUTS.to_vec())?;
     Ok(())
 }

@@ -8,7 +8,14 @@ exact derivation) and the exact derivation itself:
 >>> M.shape
 (8, 8)
 
-Scenes, runs, modes, effects and sweeps are not in this package yet: use the ``ked`` CLI.
+Scenes, validated as ``ked run`` validates them, runs, modes, effects and sweeps:
+
+>>> scene = ked.Scene.load("runtime/scenes/hossne-fourbar.toml").set("drive.speed", "300 rpm")
+>>> result = ked.run(scene)          # ked.RunResult: NumPy arrays, result.to_pandas()
+>>> table = ked.sweep({"drive.speed": ["200 rpm", "373 rpm"]}, scene=scene)
+
+Bad input raises :class:`ked.SceneError` (file, line, field, value), a failed run
+:class:`ked.RunError`.
 """
 
 from __future__ import annotations
@@ -20,8 +27,17 @@ from typing import Any, Dict, Union
 import numpy as np
 
 from . import _ked
+from .analyses import EffectsResult, ModesResult, RunResult, effects, modes, run
+from .errors import KedError, RunError, SceneError
+from .scene import Scene
+from .sweep import grid, sweep
 
-__all__ = ["kernel", "derive", "INPUTS", "ELEMENTS"]
+__all__ = [
+    "kernel", "derive", "INPUTS", "ELEMENTS",
+    "Scene", "run", "modes", "effects", "sweep", "grid",
+    "RunResult", "ModesResult", "EffectsResult",
+    "KedError", "SceneError", "RunError",
+]
 
 #: The input names ``ked.kernel`` accepts (those of ``ked kernel --set``).
 INPUTS = tuple(_ked.INPUTS)
