@@ -48,7 +48,8 @@ fn parts(e: &SceneError, text: Option<&str>) -> Parts {
         },
         SceneError::Syntax { file, line, column, message } => {
             // The runtime names the field itself when the error points at a table header.
-            let named = message.split_once(": ").filter(|(f, _)| !f.contains(' ')).map(|(f, _)| f.to_string());
+            let is_field = |f: &str| f.contains('.') && f.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.');
+            let named = message.split_once(": ").filter(|(f, _)| is_field(f)).map(|(f, _)| f.to_string());
             let at = text.and_then(|t| field_at(t, *line));
             Parts {
                 file: file.clone(),

@@ -66,6 +66,7 @@ def test_set_rejects_a_bad_value_naming_the_field_and_keeps_the_scene(fourbar_pa
         ('speed = "373 rpm"', 'speed = "373 kg"', "drive.speed"),  # wrong dimension: a parse error at its line
         ('crank = "7 in"', 'crank = "-7 in"', "mechanism.crank"),  # negative length: validation
         ("[effects]", "[effects]\nwobble = true", "effects.wobble"),  # unknown key
+        ('rocker = "12 in"', 'rocker = "12 kg"', "mechanism.rocker"),  # in a tagged table: the runtime finds the line
     ],
 )
 def test_load_errors_are_the_clis(ked_cli, fourbar_path, tmp_path, old, new, field):
