@@ -151,8 +151,7 @@ fn baseline_revolution(scene: &Scene) -> DVector<f64> {
             f += z.transpose() * (&tr * q);
         }
         for lm in &model.lumped {
-            let st = &states[lm.link_end.0];
-            let acc = st.point(st.length).acc;
+            let acc = states[lm.at.0].point(lm.at.1).acc;
             for (axis, d) in lm.dofs.iter().enumerate() {
                 if let Some(d) = *d {
                     m[(d, d)] += lm.mass;

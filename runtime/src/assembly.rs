@@ -6,11 +6,17 @@
 //! share (U, V) and keep their own slopes (thesis Figs 20–21, eq 8.1: the matrix [Z],
 //! generalised to n elements per link). Ground pins fix (U, V); pinned ends carry no moment,
 //! so w'' = 0 there (Fig. 22); the crank root follows the drive mode.
+//!
+//! The model is built from the mechanism's topology ([`crate::topology::Linkage`], see
+//! [`Model::from_linkage`]): which link ends share a node, which are grounded, guided or
+//! driven, where the lumped masses sit — never from which of the shorthand mechanisms it is.
 
 use nalgebra::{DMatrix, DVector};
 
+use crate::inverse_dynamics::LinkMass;
 use crate::kinematics::{AnyMechanism, CrankState, LinkState, Mechanism};
 use crate::scene::{DriveMode, Scene};
+use crate::topology::{Body, JointKind, LinkKind, Linkage, MassAt, Vec2};
 
 /// The element orders the runtime can assemble (the checked-in kernels).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -126,6 +132,10 @@ pub struct Link {
     pub rigid: bool,
     /// This link's overrides of the scene's element effects.
     pub effects: LinkEffects,
+    /// Its root slope is held by a rigid drive from the ground.
+    pub clamped_root: bool,
+    /// One of its ends is joined to nothing (a driven link's tip).
+    pub free_end: bool,
 }
 
 /// Per-link overrides of [`Terms`]: `None` follows the scene's `[effects]`.
@@ -159,8 +169,9 @@ pub struct LumpedMass {
     pub mass: f64,
     /// Global (U, V) of the joint; `None` at ground.
     pub dofs: [Option<usize>; 2],
-    /// Which link end the joint is: (link, at its end node?).
-    pub link_end: (usize, bool),
+    /// The beam end it moves with: (beam, ξ = 0 or its length); the rigid-body load takes
+    /// that point's acceleration, the inverse dynamics puts the mass there.
+    pub at: (usize, f64),
 }
 
 /// The elastic model: topology, DOFs and constants; see [`Model::assemble`].
@@ -178,8 +189,37 @@ pub struct Model {
     pub drive_dof: Option<usize>,
     /// Torsional stiffness and inertia of a compliant drive.
     pub drive_spring: Option<(f64, f64)>,
-    /// Joint name → its (U, V) DOFs.
+    /// Moving joint (node group) name → its (U, V) DOFs.
     pub joints: Vec<(&'static str, [Option<usize>; 2])>,
+    /// Per entry of `joints`: the beam end its rigid position is read from, (beam, ξ).
+    pub joint_at: Vec<(usize, f64)>,
+    /// Sliders on a ground guide that does not run along an axis: n · (U, V) = 0 for the
+    /// (U, V) DOFs of the slider's node group and the guide's normal n (a constraint row).
+    pub guides: Vec<([usize; 2], [f64; 2])>,
+}
+
+/// What the topology leaves to the scene's `[model]` and `[drive]` tables.
+#[derive(Clone, Debug)]
+pub struct ModelOptions {
+    /// The element of a beam that does not name one.
+    pub element: String,
+    pub elements_per_link: usize,
+    pub drive_mode: DriveMode,
+    /// Torsional stiffness and inertia of a compliant drive.
+    pub drive_spring: Option<(f64, f64)>,
+}
+
+/// A `&'static str` for a name the model shows (labels, CSV columns): the names of links and
+/// joints come from the scene, and one copy of each is kept for the life of the program.
+fn intern(name: &str) -> &'static str {
+    static NAMES: std::sync::Mutex<Vec<&'static str>> = std::sync::Mutex::new(Vec::new());
+    let mut names = NAMES.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(n) = names.iter().find(|n| **n == name) {
+        return n;
+    }
+    let n: &'static str = Box::leak(name.to_string().into_boxed_str());
+    names.push(n);
+    n
 }
 
 /// What to include when assembling (the scene's effects).
@@ -202,23 +242,162 @@ pub struct Terms {
 pub const STANDARD_GRAVITY: f64 = 9.806_65;
 
 impl Model {
-    /// Builds the model of a validated scene.
+    /// Builds the model of a validated scene: its shorthand (`fourbar`, `slider-crank`,
+    /// `driven-link`) expands into the general topology ([`crate::topology::shorthand::expand`])
+    /// and the model is built from that, by [`Model::from_linkage`]; `mechanism` is the
+    /// scene's closed-form kinematics, which gives the link states at every instant.
     pub fn new(scene: &Scene, mechanism: AnyMechanism) -> Result<Model, String> {
-        let names = scene.link_names();
-        let link_states = mechanism
-            .solve(CrankState::new(scene.drive.start_angle.0, 0.0, 0.0))
-            .map_err(|e| e.to_string())?;
-        let rho = scene.material.density.0;
-        let e_mod = scene.material.youngs_modulus.0;
-        // Joints of each link's (start, end): four-bar crank M→A, coupler A→B, rocker Q→B.
-        // A rigid crank held by a rigid drive cannot move elastically at all: its far joint
-        // is then fixed like a ground pin (and the crank needs no constraint rows).
-        let crank_fixed = scene.links.get(names[0]).is_some_and(|l| l.rigid) && scene.drive.mode == DriveMode::Rigid;
-        let a = if crank_fixed { Joint::Fixed("A") } else { Joint::Moving("A") };
-        let ends: Vec<(Joint, Joint)> = match names.len() {
-            3 => vec![(Joint::Ground("M"), a), (a, Joint::Moving("B")), (Joint::Ground("Q"), Joint::Moving("B"))],
-            2 => vec![(Joint::Ground("M"), a), (a, Joint::Slider("slider"))],
-            _ => vec![(Joint::Ground("hub"), if crank_fixed { Joint::Fixed("tip") } else { Joint::Free("tip") })],
+        let linkage = crate::topology::shorthand::expand(scene)?;
+        let options = ModelOptions {
+            element: scene.model.element.clone(),
+            elements_per_link: scene.model.elements_per_link,
+            drive_mode: scene.drive.mode,
+            drive_spring: match scene.drive.mode {
+                DriveMode::Compliant => Some((scene.drive.stiffness.map_or(0.0, |q| q.0), scene.drive.inertia.map_or(0.0, |q| q.0))),
+                _ => None,
+            },
+        };
+        Model::from_linkage(&linkage, &options, mechanism)
+    }
+
+    /// Builds the elastic model of a linkage from its topology alone (issue 12 item 4).
+    ///
+    /// - Every beam is a chain of elements; each node carries (U, V) and w', …, w^(k).
+    /// - **Pins share translations**: the link ends that a revolute joint joins (directly, or
+    ///   through a block pinned at one point) are one node group with one (U, V); a group that
+    ///   reaches the ground has none. Slopes stay each link's own, and an end at a pin carries
+    ///   no moment (w'' = 0, Fig. 22).
+    /// - **Sliders constrain the normal displacement**: a prismatic joint on a ground guide at
+    ///   angle α holds −U sin α + V cos α = 0 for its group (U or V itself is left out when the
+    ///   guide runs along an axis; otherwise a constraint row, see [`Model::guides`]).
+    /// - **Drives**: the root slope of a link driven from the ground is held (rigid), free, or
+    ///   on a torsional spring and flywheel (compliant); a rigid beam rigidly driven from a
+    ///   ground pin cannot move elastically at all, and fixes every node group it touches.
+    /// - **Rigid links** keep one element and get their rigid-body conditions in
+    ///   [`crate::constraints`].
+    /// - **Lumped masses** sit on the link [`Linkage::mass_carrier`] names (a block's own mass
+    ///   on its point), moved to the beam end of their node group ([`Model::lumped`]).
+    ///
+    /// `mechanism` gives the link states of the beams, in the linkage's order of beams; the
+    /// lengths must agree with the topology's.
+    ///
+    /// Not yet in the elastic model (refused with the link or joint named): joints between a
+    /// beam's ends or off its axis (ternary links), blocks joined at more than one point,
+    /// prismatic joints on a moving guide and drives relative to a moving link.
+    pub fn from_linkage(linkage: &Linkage, options: &ModelOptions, mechanism: AnyMechanism) -> Result<Model, String> {
+        let start_crank = match linkage.drives.first().map(|d| d.law.at(0.0)) {
+            Some(Some([a, _, _])) => a,
+            _ => return Err("the linkage has no drive that starts at t = 0".into()),
+        };
+        let link_states = mechanism.solve(CrankState::new(start_crank, 0.0, 0.0)).map_err(|e| e.to_string())?;
+        let beams: Vec<usize> = (0..linkage.links.len()).filter(|&i| linkage.links[i].beam().is_some()).collect();
+        if beams.len() != link_states.len() {
+            return Err(format!(
+                "the kinematics gives {} link states for the {} beams of the linkage",
+                link_states.len(),
+                beams.len()
+            ));
+        }
+        let scale = linkage.length_scale();
+        let same = |p: Vec2, q: Vec2| (p[0] - q[0]).hypot(p[1] - q[1]) <= 1e-9 * scale;
+        // Sites: every beam's ends, every joint's sides; pins unite them into node groups.
+        let mut sites: Vec<(Body, Vec2)> = Vec::new();
+        let site_of =
+            |body: Body, at: Vec2, sites: &mut Vec<(Body, Vec2)>| match sites.iter().position(|(b, p)| *b == body && (body == Body::Ground || same(*p, at))) {
+                Some(i) => i,
+                None => {
+                    sites.push((body, at));
+                    sites.len() - 1
+                }
+            };
+        let mut beam_ends = Vec::new();
+        for &i in &beams {
+            let (length, _) = linkage.links[i].beam().expect("a beam");
+            beam_ends.push([
+                site_of(Body::Link(i), [0.0, 0.0], &mut sites),
+                site_of(Body::Link(i), [length, 0.0], &mut sites),
+            ]);
+        }
+        let mut joint_sites = Vec::new();
+        for j in &linkage.joints {
+            for side in [&j.a, &j.b] {
+                if let Body::Link(i) = side.body {
+                    let link = &linkage.links[i];
+                    match link.beam() {
+                        Some((length, _)) if !(same(side.point, [0.0, 0.0]) || same(side.point, [length, 0.0])) => {
+                            return Err(format!(
+                                "joint '{}': the elastic model joins beams at their ends only; '{}' is not an end of link '{}' \
+                                 (ternary links are not yet in the elastic model)",
+                                j.name, side.label, link.name
+                            ))
+                        }
+                        None if !same(side.point, [0.0, 0.0]) => {
+                            return Err(format!(
+                                "joint '{}': the elastic model joins a block at its centre only ('{}')",
+                                j.name, side.label
+                            ))
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            joint_sites.push([site_of(j.a.body, j.a.point, &mut sites), site_of(j.b.body, j.b.point, &mut sites)]);
+        }
+        // Union-find of the sites over the pins.
+        let mut parent: Vec<usize> = (0..sites.len()).collect();
+        fn root(parent: &mut [usize], mut i: usize) -> usize {
+            while parent[i] != i {
+                parent[i] = parent[parent[i]];
+                i = parent[i];
+            }
+            i
+        }
+        for (j, s) in linkage.joints.iter().zip(&joint_sites) {
+            if j.kind == JointKind::Revolute {
+                let (a, b) = (root(&mut parent, s[0]), root(&mut parent, s[1]));
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+        let group: Vec<usize> = (0..sites.len()).map(|i| root(&mut parent, i)).collect();
+        let grounded = |g: usize| sites.iter().enumerate().any(|(i, (b, _))| group[i] == g && *b == Body::Ground);
+        // A rigid beam rigidly driven from a ground pin is elastically fixed, and so is every
+        // group it touches.
+        let ground_driven = |i: usize| linkage.drives.iter().position(|d| d.link == i && d.relative_to == Body::Ground);
+        for d in &linkage.drives {
+            if d.relative_to != Body::Ground {
+                return Err(format!("drive '{}': drives relative to a moving link are not yet in the elastic model", d.name));
+            }
+        }
+        let fixed_beam: Vec<bool> = beams
+            .iter()
+            .enumerate()
+            .map(|(b, &i)| {
+                let rigid = matches!(linkage.links[i].kind, LinkKind::Beam { flexible: false, .. });
+                rigid && options.drive_mode == DriveMode::Rigid && ground_driven(i).is_some() && beam_ends[b].iter().any(|&s| grounded(group[s]))
+            })
+            .collect();
+        let fixed_group = |g: usize| grounded(g) || beam_ends.iter().zip(&fixed_beam).any(|(ends, &f)| f && ends.iter().any(|&s| group[s] == g));
+        // Prismatic joints: the normal of a ground guide for the slider's group.
+        let mut normals: Vec<(usize, Vec2)> = Vec::new();
+        for (j, s) in linkage.joints.iter().zip(&joint_sites) {
+            if let JointKind::Prismatic { angle } = j.kind {
+                if j.a.body != Body::Ground {
+                    return Err(format!("joint '{}': a slider on a moving guide is not yet in the elastic model", j.name));
+                }
+                normals.push((group[s[1]], [-angle.sin(), angle.cos()]));
+            }
+        }
+        // A group's name: its first revolute joint's, else the site's `link.point`.
+        let group_name = |g: usize| -> &'static str {
+            for (j, s) in linkage.joints.iter().zip(&joint_sites) {
+                if j.kind == JointKind::Revolute && group[s[0]] == g {
+                    return intern(&j.name);
+                }
+            }
+            match sites[g].0 {
+                Body::Link(i) => intern(&format!("{}.{}", linkage.links[i].name, if sites[g].1[0] == 0.0 { "start" } else { "end" })),
+                Body::Ground => "ground",
+            }
         };
         let mut next = 0usize;
         let mut labels = Vec::new();
@@ -227,68 +406,97 @@ impl Model {
             next += 1;
             next - 1
         };
+        let mut group_dofs: Vec<Option<[Option<usize>; 2]>> = vec![None; sites.len()];
         let mut joints: Vec<(&'static str, [Option<usize>; 2])> = Vec::new();
+        let mut joint_at: Vec<(usize, f64)> = Vec::new();
+        let mut guides = Vec::new();
         let mut links = Vec::new();
         let mut elements = Vec::new();
         let mut drive_dof = None;
-        for (j, name) in names.iter().enumerate() {
-            let spec = scene.links.get(*name).cloned().unwrap_or_default();
-            let kind_name = spec.element.clone().unwrap_or_else(|| scene.model.element.clone());
-            let kind = Kind::from_name(&kind_name).ok_or_else(|| format!("unknown element {kind_name}"))?;
-            // A rigid link moves as one body: one element carries every rigid motion.
-            let n = if spec.rigid {
-                1
-            } else {
-                spec.elements.unwrap_or(scene.model.elements_per_link)
+        for (j, &li) in beams.iter().enumerate() {
+            let topo = &linkage.links[li];
+            let LinkKind::Beam {
+                length,
+                section,
+                flexible,
+                elements: n_elements,
+                element,
+                effects,
+            } = &topo.kind
+            else {
+                unreachable!("beams are beams")
             };
-            let width = spec.width.map_or(scene.section.width.0, |q| q.0);
-            let depth = spec.depth.map_or(scene.section.depth.0, |q| q.0);
-            let area = width * depth;
-            let inertia = width * depth.powi(3) / 12.0;
+            let name = intern(&topo.name);
+            let rigid = !flexible;
+            let kind_name = element.clone().unwrap_or_else(|| options.element.clone());
+            let kind = Kind::from_name(&kind_name).ok_or_else(|| format!("link '{name}': unknown element {kind_name}"))?;
+            // A rigid link moves as one body: one element carries every rigid motion.
+            let n = if rigid { 1 } else { n_elements.unwrap_or(options.elements_per_link) };
+            let topology_length = *length;
             let length = link_states[j].length;
+            if (length - topology_length).abs() > 1e-9 * scale {
+                return Err(format!(
+                    "link '{name}': the kinematics' length {length} m differs from the topology's {topology_length} m"
+                ));
+            }
             let k = kind.continuity();
             let first = elements.len();
+            let driven = ground_driven(li).map(|d| d == 0);
             // Node DOFs along the link: (U, V) then w', …, w^(k).
             let mut node_dofs: Vec<Vec<Option<usize>>> = Vec::with_capacity(n + 1);
+            let mut free_end = false;
+            let mut clamped_root = false;
             for node in 0..=n {
-                let at = if node == 0 {
-                    Some(ends[j].0)
-                } else if node == n {
-                    Some(ends[j].1)
-                } else {
-                    None
+                let site = match node {
+                    0 => Some(beam_ends[j][0]),
+                    _ if node == n => Some(beam_ends[j][1]),
+                    _ => None,
                 };
                 let mut d = Vec::with_capacity(k + 2);
-                match at {
-                    Some(Joint::Ground(_)) => d.extend([None, None]),
-                    Some(Joint::Slider(jn)) => {
-                        // The slide runs along the ground line (global x): the pin moves
-                        // elastically along it only.
-                        let uv = match joints.iter().find(|(n, _)| *n == jn) {
-                            Some((_, uv)) => *uv,
+                let g = site.map(|s| group[s]);
+                let at_ground = g.is_some_and(grounded);
+                match g {
+                    Some(g) => {
+                        let uv = match group_dofs[g] {
+                            Some(uv) => uv,
                             None => {
-                                let uv = [Some(alloc(format!("{jn}.U"), &mut labels)), None];
-                                joints.push((jn, uv));
+                                let gname = group_name(g);
+                                let uv = if fixed_group(g) {
+                                    [None, None]
+                                } else {
+                                    let mut uv = [None, None];
+                                    let normal = normals.iter().find(|(ng, _)| *ng == g).map(|(_, n)| *n);
+                                    // A guide along an axis leaves out the normal DOF itself.
+                                    let keep = match normal {
+                                        Some([nx, _]) if nx.abs() < 1e-15 => [true, false],
+                                        Some([_, ny]) if ny.abs() < 1e-15 => [false, true],
+                                        _ => [true, true],
+                                    };
+                                    for (axis, label) in ["U", "V"].iter().enumerate() {
+                                        if keep[axis] {
+                                            uv[axis] = Some(alloc(format!("{gname}.{label}"), &mut labels));
+                                        }
+                                    }
+                                    if let (Some(nrm), [Some(u), Some(v)]) = (normal, uv) {
+                                        guides.push(([u, v], nrm));
+                                    }
+                                    uv
+                                };
+                                group_dofs[g] = Some(uv);
+                                if !at_ground {
+                                    joints.push((gname, uv));
+                                    joint_at.push((j, if node == 0 { 0.0 } else { length }));
+                                }
                                 uv
                             }
                         };
-                        d.extend(uv);
-                    }
-                    Some(Joint::Fixed(jn)) => {
-                        if !joints.iter().any(|(n, _)| *n == jn) {
-                            joints.push((jn, [None, None]));
+                        if !at_ground {
+                            // The joint's position is read off the last beam that reaches it.
+                            if let Some(p) = joints.iter().position(|(jn, _)| *jn == group_name(g)) {
+                                joint_at[p] = (j, if node == 0 { 0.0 } else { length });
+                            }
                         }
-                        d.extend([None, None]);
-                    }
-                    Some(Joint::Moving(jn)) | Some(Joint::Free(jn)) => {
-                        let uv = match joints.iter().find(|(n, _)| *n == jn) {
-                            Some((_, uv)) => *uv,
-                            None => {
-                                let uv = [Some(alloc(format!("{jn}.U"), &mut labels)), Some(alloc(format!("{jn}.V"), &mut labels))];
-                                joints.push((jn, uv));
-                                uv
-                            }
-                        };
+                        free_end |= !joint_sites.iter().flatten().any(|&s| group[s] == g);
                         d.extend(uv);
                     }
                     None => {
@@ -297,20 +505,22 @@ impl Model {
                     }
                 }
                 for order in 1..=k {
-                    let fixed = match at {
-                        // A pin carries no moment: w'' = 0 (Fig. 22); also at a free tip.
-                        _ if crank_fixed && j == 0 => true,
-                        Some(Joint::Moving(_)) | Some(Joint::Free(_)) | Some(Joint::Fixed(_)) | Some(Joint::Slider(_)) => order == 2,
-                        Some(Joint::Ground(_)) if j == 0 => match scene.drive.mode {
+                    let fixed = match g {
+                        _ if fixed_beam[j] => true,
+                        Some(_) if at_ground && driven.is_some() => match options.drive_mode {
                             DriveMode::Rigid => order == 1,
                             DriveMode::Free | DriveMode::Compliant => false,
                         },
-                        Some(Joint::Ground(_)) => order == 2,
+                        // A pin carries no moment: w'' = 0 (Fig. 22); also at a free end.
+                        Some(_) => order == 2,
                         None => false,
-                    } || spec.rigid && order >= 2;
+                    } || rigid && order >= 2;
+                    if at_ground && driven.is_some() && order == 1 {
+                        clamped_root = options.drive_mode == DriveMode::Rigid;
+                    }
                     let label = format!("{name}[{node}].w{}", "'".repeat(order));
                     let dof = if fixed { None } else { Some(alloc(label, &mut labels)) };
-                    if j == 0 && node == 0 && order == 1 {
+                    if at_ground && driven == Some(true) && order == 1 {
                         drive_dof = dof;
                     }
                     d.push(dof);
@@ -329,41 +539,91 @@ impl Model {
                     free,
                 });
             }
+            let (width, depth) = (section.width, section.depth);
+            let (area, inertia) = (width * depth, width * depth.powi(3) / 12.0);
             links.push(Link {
                 name,
                 length,
                 kind,
-                mass_per_length: rho * area,
-                ea: e_mod * area,
-                ei: e_mod * inertia,
+                mass_per_length: section.density * area,
+                ea: section.youngs_modulus * area,
+                ei: section.youngs_modulus * inertia,
                 depth,
                 elements: first..elements.len(),
-                rigid: spec.rigid,
+                rigid,
                 effects: LinkEffects {
-                    rigid_body_load: spec.rigid_body_load,
-                    gyroscopic: spec.gyroscopic,
-                    centrifugal: spec.centrifugal,
-                    tangential: spec.tangential,
-                    geometric_stiffness: spec.geometric_stiffness,
+                    rigid_body_load: effects.rigid_body_load,
+                    gyroscopic: effects.gyroscopic,
+                    centrifugal: effects.centrifugal,
+                    tangential: effects.tangential,
+                    geometric_stiffness: effects.geometric_stiffness,
                 },
+                clamped_root,
+                free_end,
             });
         }
-        let mut lumped = Vec::new();
-        for lm in &scene.lumped_masses {
-            let mass = lm.mass.map(|q| q.0).or(lm.weight.map(|w| w.0 / STANDARD_GRAVITY)).unwrap_or(0.0);
-            let (jn, uv) = *joints.iter().find(|(n, _)| *n == lm.joint).ok_or_else(|| format!("no joint {}", lm.joint))?;
-            let link_end = ends.iter().position(|(_, b)| b.name() == jn).map(|l| (l, true)).unwrap_or((0, true));
-            lumped.push(LumpedMass {
-                joint: jn,
-                mass,
-                dofs: uv,
-                link_end,
-            });
-        }
-        let drive_spring = match scene.drive.mode {
-            DriveMode::Compliant => Some((scene.drive.stiffness.map_or(0.0, |q| q.0), scene.drive.inertia.map_or(0.0, |q| q.0))),
-            _ => None,
+        // Lumped masses: on the carrier's point, then on the beam end of that node group (the
+        // beam furthest from the ground, of equals the later: the carrier itself if a beam).
+        let dist = linkage.ground_distances();
+        let beam_at = |site: usize| -> Option<(usize, f64)> {
+            let g = group[site];
+            let mut best: Option<(usize, usize)> = None;
+            'search: for (b, ends) in beam_ends.iter().enumerate() {
+                for (end, &s) in ends.iter().enumerate() {
+                    if s == site {
+                        best = Some((b, end));
+                        break 'search;
+                    }
+                    if group[s] == g && best.is_none_or(|(bb, _)| dist[beams[b]] >= dist[beams[bb]]) {
+                        best = Some((b, end));
+                    }
+                }
+            }
+            best.map(|(b, end)| (b, if end == 0 { 0.0 } else { links[b].length }))
         };
+        let mut lumped = Vec::new();
+        let mut place = |mass: f64, body: Body, at: Vec2, what: &str| -> Result<(), String> {
+            let site = sites
+                .iter()
+                .position(|(b, p)| *b == body && same(*p, at))
+                .ok_or_else(|| format!("{what}: the elastic model takes point masses at joints and beam ends only"))?;
+            let (beam, xi) = beam_at(site).ok_or_else(|| format!("{what}: no beam end at its point"))?;
+            let g = group[site];
+            lumped.push(LumpedMass {
+                joint: group_name(g),
+                mass,
+                dofs: group_dofs[g].unwrap_or([None, None]),
+                at: (beam, xi),
+            });
+            Ok(())
+        };
+        for m in &linkage.masses {
+            let carrier = linkage.mass_carrier(m);
+            let point = match m.at {
+                MassAt::Point { point, .. } => point,
+                MassAt::Joint(ji) => {
+                    let jt = &linkage.joints[ji];
+                    if jt.a.body == Body::Link(carrier) {
+                        jt.a.point
+                    } else {
+                        jt.b.point
+                    }
+                }
+            };
+            place(
+                m.mass,
+                Body::Link(carrier),
+                point,
+                &format!("the mass on link '{}'", linkage.links[carrier].name),
+            )?;
+        }
+        for (i, l) in linkage.links.iter().enumerate() {
+            if let LinkKind::Block { mass, .. } = l.kind {
+                if mass != 0.0 {
+                    place(mass, Body::Link(i), [0.0, 0.0], &format!("block '{}'", l.name))?;
+                }
+            }
+        }
         Ok(Model {
             mechanism,
             links,
@@ -372,9 +632,35 @@ impl Model {
             dofs: next,
             labels,
             drive_dof,
-            drive_spring,
+            drive_spring: options.drive_spring,
             joints,
+            joint_at,
+            guides,
         })
+    }
+
+    /// The rigid-body masses of the beams for the inverse dynamics: μ from the section, and
+    /// the lumped masses (when `lumped`) at the beam ends [`Model::lumped`] puts them on —
+    /// the one rule, [`Linkage::mass_carrier`], applied once in [`Model::from_linkage`].
+    pub fn beam_masses(&self, lumped: bool) -> Vec<LinkMass> {
+        let mut masses: Vec<LinkMass> = self.links.iter().map(|l| LinkMass::uniform(l.mass_per_length)).collect();
+        if lumped {
+            for lm in &self.lumped {
+                let (beam, xi) = lm.at;
+                if xi == 0.0 {
+                    masses[beam].start_mass += lm.mass;
+                } else {
+                    masses[beam].end_mass += lm.mass;
+                }
+            }
+        }
+        masses
+    }
+
+    /// The rigid position of the moving joint `k` of [`Model::joints`].
+    pub fn joint_position(&self, states: &[LinkState], k: usize) -> [f64; 2] {
+        let (beam, xi) = self.joint_at[k];
+        states[beam].point(xi).pos
     }
 
     /// Assembles M, C, K and f in global axes at one rigid configuration into `out`
@@ -385,11 +671,11 @@ impl Model {
     pub fn assemble(&self, states: &[LinkState], terms: &Terms, out: &mut Assembled) {
         out.clear();
         let axial = if self.links.iter().any(|l| l.effects.resolve(terms).geometric_stiffness) {
-            let masses = crate::axial_force::link_masses(self, terms.lumped_masses);
+            let masses = self.beam_masses(terms.lumped_masses);
             // The kinematics that produced `states` refuses the dead centres where the joint
             // forces are singular, so this fails only for a mechanism without inverse
             // dynamics; NaN then makes the step fail loudly instead of dropping the term.
-            crate::axial_force::axial_forces(self, states, &masses, terms.gravity.unwrap_or([0.0, 0.0]))
+            crate::axial_force::axial_forces(&self.mechanism, states, &masses, terms.gravity.unwrap_or([0.0, 0.0]))
                 .unwrap_or_else(|_| vec![[f64::NAN; 3]; self.links.len()])
         } else {
             Vec::new()
@@ -436,9 +722,8 @@ impl Model {
         }
         if terms.lumped_masses {
             for lm in &self.lumped {
-                let (link, _) = lm.link_end;
-                let st = &states[link];
-                let acc = st.point(st.length).acc;
+                let (link, xi) = lm.at;
+                let acc = states[link].point(xi).acc;
                 for (axis, dof) in lm.dofs.iter().enumerate() {
                     if let Some(d) = *dof {
                         out.mass[(d, d)] += lm.mass;
@@ -516,25 +801,6 @@ impl Model {
             return with_kernels!(lk.kind, kern => dot(&kern::shape_w(el.length, xl), &local_dofs));
         }
         0.0
-    }
-}
-
-#[derive(Clone, Copy, Debug)]
-enum Joint {
-    Ground(&'static str),
-    /// A moving joint whose elastic translations are held at zero.
-    Fixed(&'static str),
-    /// A pin on a slider that runs along the global x axis.
-    Slider(&'static str),
-    Moving(&'static str),
-    Free(&'static str),
-}
-
-impl Joint {
-    fn name(self) -> &'static str {
-        match self {
-            Joint::Ground(n) | Joint::Fixed(n) | Joint::Slider(n) | Joint::Moving(n) | Joint::Free(n) => n,
-        }
     }
 }
 

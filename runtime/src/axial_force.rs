@@ -22,12 +22,13 @@
 //! not fed back into the stiffness (it would make the equations nonlinear, and it differs from
 //! the rigid-body force by the elastic part of the motion only).
 //!
-//! Which link carries a joint's lumped mass matters for the joint forces: the four-bar's
-//! joint masses (the thesis' bearings) ride on the coupler's ends; a driven link's tip mass on
-//! its end; a slider-crank's slider on the rod's end. The slider-crank's forces come from the
+//! Which link carries a joint's lumped mass matters for the joint forces: that is
+//! [`crate::topology::Linkage::mass_carrier`]'s rule, applied by the model
+//! (`assembly::Model::beam_masses`), which hands the masses in: the four-bar's joint masses
+//! (the thesis' bearings) ride on the coupler's ends; a driven link's tip mass on its end; a
+//! slider-crank's slider on the rod's end. This module imports nothing of the assembly. The slider-crank's forces come from the
 //! generic inverse dynamics ([`crate::linkage_dynamics::slider_crank_axial`]).
 
-use crate::assembly::Model;
 use crate::inverse_dynamics::{driven_link_loads, fourbar_loads, LinkMass};
 use crate::kinematics::{AnyMechanism, LinkState};
 
@@ -64,28 +65,12 @@ pub fn minimum(p: &AxialForce, length: f64) -> (f64, f64) {
     best
 }
 
-/// The rigid-body masses of the model's links: μ from the section, and the joints' lumped
-/// masses (when `lumped`) on the links that carry them.
-pub fn link_masses(model: &Model, lumped: bool) -> Vec<LinkMass> {
-    let mut masses: Vec<LinkMass> = model.links.iter().map(|l| LinkMass::uniform(l.mass_per_length)).collect();
-    if lumped {
-        for lm in &model.lumped {
-            match (lm.joint, masses.len()) {
-                ("A", 3) => masses[1].start_mass += lm.mass,
-                ("B", 3) => masses[1].end_mass += lm.mass,
-                // The slider moves with the rod's end; as a point mass there it loads the rod
-                // and the crank exactly as the slider block does.
-                ("slider", 2) => masses[1].end_mass += lm.mass,
-                _ => masses[0].end_mass += lm.mass,
-            }
-        }
-    }
-    masses
-}
-
 /// The axial force of every link at a rigid configuration, for the gravity vector `gravity`.
-pub fn axial_forces(model: &Model, states: &[LinkState], masses: &[LinkMass], gravity: [f64; 2]) -> Result<Vec<AxialForce>, String> {
-    let starts = match (&model.mechanism, states, masses) {
+///
+/// The closed-form inverse dynamics of each shorthand mechanism is the fast path, chosen by
+/// which mechanism the kinematics is (the topology's own type), not by counting links.
+pub fn axial_forces(mechanism: &AnyMechanism, states: &[LinkState], masses: &[LinkMass], gravity: [f64; 2]) -> Result<Vec<AxialForce>, String> {
+    let starts = match (mechanism, states, masses) {
         (AnyMechanism::FourBar(_), [a, b, c], [ma, mb, mc]) => {
             let loads = fourbar_loads(&[*a, *b, *c], &[*ma, *mb, *mc], gravity).map_err(|e| e.to_string())?;
             (0..3).map(|k| loads.start_load(k).force).collect::<Vec<_>>()
@@ -93,7 +78,7 @@ pub fn axial_forces(model: &Model, states: &[LinkState], masses: &[LinkMass], gr
         (AnyMechanism::DrivenLink(hub), [link], [mass]) => vec![driven_link_loads(hub, link, mass, gravity).root.force],
         // The slider-crank's from the generic inverse dynamics (issue 12).
         (AnyMechanism::SliderCrank(sc), [a, b], [ma, mb]) => {
-            // The slider's mass rides on the rod's end (`link_masses`): the block is massless.
+            // The slider's mass rides on the rod's end (`Model::beam_masses`): the block is massless.
             let p = crate::linkage_dynamics::slider_crank_axial(sc, &[*a, *b], &[*ma, *mb], 0.0, gravity)?;
             return Ok(p.to_vec());
         }
@@ -111,58 +96,6 @@ pub fn axial_forces(model: &Model, states: &[LinkState], masses: &[LinkMass], gr
             [mass.start_mass * a_rel - along(start), mu * a_rel, -0.5 * mu * link.omega * link.omega]
         })
         .collect())
-}
-
-/// The peak compression of one link over a run, against its Euler load.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
-pub struct Buckling {
-    pub link: &'static str,
-    /// The largest compressive axial force over the samples (0 if the link is never in
-    /// compression), N.
-    pub peak_compression_n: f64,
-    /// Where along the link and at which crank angle it occurs.
-    pub at_m: f64,
-    pub crank_deg: f64,
-    /// π²EI/L², the Euler load of the link pinned at both ends, N.
-    pub euler_load_n: f64,
-    /// peak_compression / euler_load: how close the rigid-body loads come to buckling the link.
-    pub ratio: f64,
-}
-
-/// The peak compression of every link over the samples of a run, from the rigid-body
-/// inverse dynamics (the same axial force the geometric stiffness uses, whether or not the
-/// scene switches that on), with gravity and lumped masses as the scene's effects say.
-pub fn buckling(sys: &crate::simulate::System, result: &crate::simulate::RunResult) -> Result<Vec<Buckling>, String> {
-    let model = &sys.model;
-    let masses = link_masses(model, sys.terms.lumped_masses);
-    let g = sys.terms.gravity.unwrap_or([0.0, 0.0]);
-    let mut out: Vec<Buckling> = model
-        .links
-        .iter()
-        .map(|l| Buckling {
-            link: l.name,
-            peak_compression_n: 0.0,
-            at_m: 0.0,
-            crank_deg: 0.0,
-            euler_load_n: std::f64::consts::PI.powi(2) * l.ei / (l.length * l.length),
-            ratio: 0.0,
-        })
-        .collect();
-    for s in &result.samples {
-        let (_, states) = sys.states(s.time).map_err(|e| e.to_string())?;
-        for (j, p) in axial_forces(model, &states, &masses, g)?.iter().enumerate() {
-            let (min, xi) = minimum(p, model.links[j].length);
-            if -min > out[j].peak_compression_n {
-                out[j].peak_compression_n = -min;
-                out[j].at_m = xi;
-                out[j].crank_deg = s.crank_deg;
-            }
-        }
-    }
-    for b in &mut out {
-        b.ratio = b.peak_compression_n / b.euler_load_n;
-    }
-    Ok(out)
 }
 
 #[cfg(test)]
@@ -203,7 +136,7 @@ mod tests {
         let scene = Scene::parse(FOURBAR, "fourbar").unwrap();
         let sys = crate::simulate::System::new(&scene).unwrap();
         let model = &sys.model;
-        let masses = link_masses(model, true);
+        let masses = model.beam_masses(true);
         let g = [1.5, -9.80665];
         let mut worst = 0.0f64;
         for k in 0..24 {
@@ -211,7 +144,7 @@ mod tests {
             let states = model.mechanism.solve(crank).unwrap();
             let AnyMechanism::FourBar(_) = model.mechanism else { unreachable!() };
             let loads = fourbar_loads(&[states[0], states[1], states[2]], &[masses[0], masses[1], masses[2]], g).unwrap();
-            let p = axial_forces(model, &states, &masses, g).unwrap();
+            let p = axial_forces(&model.mechanism, &states, &masses, g).unwrap();
             let scale = [loads.crank_pivot, loads.crank_pin, loads.rocker_pin, loads.rocker_pivot]
                 .iter()
                 .map(|f| f[0].abs().max(f[1].abs()))
@@ -257,9 +190,9 @@ mod tests {
         .unwrap();
         let sys = crate::simulate::System::new(&scene).unwrap();
         let states = sys.model.mechanism.solve(CrankState::new(0.4, 6.0, 0.0)).unwrap();
-        let masses = link_masses(&sys.model, true);
+        let masses = sys.model.beam_masses(true);
         let mu = masses[0].per_length;
-        let p = axial_forces(&sys.model, &states, &masses, [0.0, 0.0]).unwrap()[0];
+        let p = axial_forces(&sys.model.mechanism, &states, &masses, [0.0, 0.0]).unwrap()[0];
         let want = [mu * 36.0 * 50.0 + 0.5 * 36.0 * 10.0, 0.0, -mu * 18.0];
         for (g, w) in p.iter().zip(want) {
             assert!((g - w).abs() <= 1e-13 * want[0], "{p:?} vs {want:?}");

@@ -1,6 +1,8 @@
-//! Checks of a model before it runs: can the linkage turn through whole revolutions (the run
-//! is measured in them), and does a link without geometric stiffening spin so fast that the
-//! linear formulation stops being trustworthy.
+//! Checks of a model before and after it runs: can the linkage turn through whole
+//! revolutions (the run is measured in them; [`full_turn`], which the run itself calls, lives in
+//! [`crate::simulate`] and is re-exported here), does a link without geometric stiffening spin
+//! so fast that the linear formulation stops being trustworthy, and how close the rigid-body
+//! loads come to buckling a link ([`buckling`]).
 //!
 //! Users: [`crate::simulate::System::new`] refuses a linkage that cannot turn;
 //! [`crate::simulate::check_stiffness`] explains a negative stiffness mode by the spin; `ked
@@ -8,112 +10,11 @@
 
 use std::f64::consts::PI;
 
-use crate::kinematics::{AnyMechanism, CrankState, FourBar, KinematicsError, LinkState, Mechanism, DEAD_CENTRE_TOL};
-use crate::simulate::{RunError, System};
-
-/// Whether the crank of `mechanism` can be driven through a whole revolution on its branch.
-///
-/// For a four-bar this is decided in closed form, not by sampling (a sample can step over a
-/// narrow forbidden band, or over the single angle of a change-point linkage's dead centre).
-/// With the diagonal f = |QA|, f² = a² + d² − 2ad cos θ₁ runs monotonically from (a − d)² at
-/// θ₁ = 0 to (a + d)² at θ₁ = π; the loop closes regularly where
-/// sin²μ = H/4b²c² ≥ tol² (H = 16·area(ABQ)², the kinematics' own test, [`DEAD_CENTRE_TOL`]),
-/// and H is a concave quadratic in f², so over a revolution sin²μ is smallest at θ₁ = 0 or π.
-/// Where it is too small the crank angles that fail follow from the two roots of
-/// H(f²) = 4b²c²·tol², f² = b² + c² ∓ 2bc √(1 − tol²).
-///
-/// Errors: [`KinematicsError::DeadCentre`] at θ₁ = 0 or 180° when the loop folds flat there
-/// (a change-point linkage, or one within the tolerance of it), [`RunError::CannotTurn`] with
-/// the band of crank angles where it does not close.
-pub fn full_turn(mechanism: &AnyMechanism) -> Result<(), RunError> {
-    let fb = match mechanism {
-        AnyMechanism::FourBar(fb) => fb,
-        AnyMechanism::SliderCrank(sc) => return slider_crank_turn(sc, mechanism.geometry()),
-        // A driven link turns freely.
-        AnyMechanism::DrivenLink(_) => return Ok(()),
-    };
-    let l = fb.lengths();
-    // In units of the longest link: the squares and products below overflow for a linkage of
-    // 1e100 m (it was said not to turn "from 180.000 to 180.000 deg"); the angles do not change.
-    let scale = l.crank.max(l.coupler).max(l.rocker).max(l.ground);
-    let (a, b, c, d) = (l.crank / scale, l.coupler / scale, l.rocker / scale, l.ground / scale);
-    let sin2 = |f2: f64| {
-        let f = f2.sqrt();
-        (b + c + f) * (b + c - f) * (f + b - c) * (f - b + c) / (4.0 * b * b * c * c)
-    };
-    let tol2 = DEAD_CENTRE_TOL * DEAD_CENTRE_TOL;
-    let (f2_min, f2_max) = ((a - d).powi(2), (a + d).powi(2));
-    let root = 2.0 * b * c * (1.0 - tol2).sqrt();
-    let (f2_lo, f2_hi) = (b * b + c * c - root, b * b + c * c + root);
-    let geometry = mechanism.geometry();
-    if f2_max < f2_lo || f2_min > f2_hi {
-        return Err(RunError::CannotTurn {
-            geometry,
-            from_deg: 0.0,
-            to_deg: 360.0,
-        });
-    }
-    // The crank angle in [0, π] at which f² takes a value.
-    let angle_deg = |f2: f64| ((a * a + d * d - f2) / (2.0 * a * d)).clamp(-1.0, 1.0).acos().to_degrees();
-    for (f2_end, end_deg, outside) in [(f2_max, 180.0, f2_max > f2_hi), (f2_min, 0.0, f2_min < f2_lo)] {
-        let s2 = sin2(f2_end);
-        if s2 >= tol2 {
-            continue;
-        }
-        if s2 > -tol2 {
-            // The loop closes at the end itself, folded flat: a dead centre.
-            return Err(RunError::Kinematics(KinematicsError::DeadCentre {
-                geometry,
-                angle_deg: end_deg,
-                sin_mu: s2.max(0.0).sqrt(),
-            }));
-        }
-        debug_assert!(outside);
-        let limit = angle_deg(if end_deg == 0.0 { f2_lo } else { f2_hi });
-        let (from_deg, to_deg) = if end_deg == 0.0 { (-limit, limit) } else { (limit, 360.0 - limit) };
-        return Err(RunError::CannotTurn { geometry, from_deg, to_deg });
-    }
-    Ok(())
-}
-
-/// The slider-crank's [`full_turn`], in closed form: with q = e − a sin θ the rod closes where
-/// cos²θ₂ = (b − q)(b + q)/b² ≥ tol² (the kinematics' own test), and |q| is largest, a + |e|,
-/// at θ = 270° (e ≥ 0) or 90° (e < 0); the crank turns fully iff a + |e| < b (within the
-/// tolerance). The band where the loop does not close: |e − a sin θ| > b√(1 − tol²).
-fn slider_crank_turn(sc: &crate::kinematics::SliderCrank, geometry: crate::kinematics::Geometry) -> Result<(), RunError> {
-    let l = sc.lengths();
-    let scale = l.crank.max(l.rod).max(l.offset.abs());
-    let (a, b, e) = (l.crank / scale, l.rod / scale, l.offset / scale);
-    let tol2 = DEAD_CENTRE_TOL * DEAD_CENTRE_TOL;
-    let q_max = a + e.abs();
-    let cos2 = (b - q_max) * (b + q_max) / (b * b);
-    if cos2 >= tol2 {
-        debug_assert!(sc.crank_rotates_fully());
-        return Ok(());
-    }
-    if cos2 > -tol2 {
-        return Err(RunError::Kinematics(KinematicsError::DeadCentre {
-            geometry,
-            angle_deg: if e >= 0.0 { 270.0 } else { 90.0 },
-            sin_mu: cos2.max(0.0).sqrt(),
-        }));
-    }
-    // The band where q goes past ±b√(1 − tol²) on the side of the worst angle: for e ≥ 0,
-    // q > reach ⇔ sin θ < s = (e − reach)/a, θ ∈ (180° − asin s, 360° + asin s); for e < 0,
-    // q < −reach ⇔ sin θ > s = (e + reach)/a, θ ∈ (asin s, 180° − asin s).
-    let reach = b * (1.0 - tol2).sqrt();
-    let s = if e >= 0.0 { (e - reach) / a } else { (e + reach) / a };
-    if s.abs() >= 1.0 {
-        return Err(RunError::CannotTurn {
-            geometry,
-            from_deg: 0.0,
-            to_deg: 360.0,
-        });
-    }
-    let asin = s.asin().to_degrees();
-    let (from_deg, to_deg) = if e >= 0.0 { (180.0 - asin, 360.0 + asin) } else { (asin, 180.0 - asin) };
-    Err(RunError::CannotTurn { geometry, from_deg, to_deg })
-}
+use crate::axial_force::{axial_forces, minimum};
+use crate::kinematics::{CrankState, FourBar, KinematicsError, Mechanism};
+pub use crate::simulate::full_turn;
+use crate::simulate::System;
+pub use crate::spin::{spin_at, Spin};
 
 /// Warnings before a run, from the scene alone: average-acceleration Newmark without damping.
 ///
@@ -188,22 +89,6 @@ pub fn min_transmission_angle(fb: &FourBar) -> Result<f64, KinematicsError> {
 /// Control Dyn. 10:139, 1987), which [`crate::simulate::check_stiffness`] refuses.
 pub const SPIN_WARNING_RATIO: f64 = 0.1;
 
-/// How fast one flexible link spins against its first bending frequency.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Spin {
-    pub link: &'static str,
-    /// The largest |θ̇| of the link over a revolution, rad/s.
-    pub omega: f64,
-    /// Its end conditions for bending, e.g. `clamped-free`.
-    pub ends: &'static str,
-    /// The first eigenvalue λ₁ (of λ⁴ = ω² m L⁴/EI) of a uniform beam with those ends.
-    pub lambda: f64,
-    /// ω₁ = λ₁² √(EI/mL⁴), rad/s.
-    pub first_bending: f64,
-    /// (θ̇/ω₁)² = θ̇² m L⁴ / (EI λ₁⁴).
-    pub ratio: f64,
-}
-
 /// The spin of every flexible link of the model with the crank at `speed` (rad/s), from its
 /// rigid kinematics over one revolution (360 crank angles) and the uniform-beam frequency for
 /// its end conditions.
@@ -220,39 +105,7 @@ pub fn spin(sys: &System, speed: f64) -> Vec<Spin> {
             *w = w.max(st.omega.abs());
         }
     }
-    spin_of(sys, &omega)
-}
-
-/// The spin of every flexible link at one instant of the rigid motion.
-pub fn spin_at(sys: &System, states: &[LinkState]) -> Vec<Spin> {
-    spin_of(sys, &states.iter().map(|s| s.omega.abs()).collect::<Vec<_>>())
-}
-
-fn spin_of(sys: &System, omega: &[f64]) -> Vec<Spin> {
-    let model = &sys.model;
-    let clamped_root = model.drive_dof.is_none();
-    model
-        .links
-        .iter()
-        .enumerate()
-        .filter(|(_, link)| !link.rigid)
-        .map(|(j, link)| {
-            let (ends, lambda) = match (model.links.len(), j) {
-                (1, _) => ("clamped-free", 1.875_104_068_711_961),
-                (_, 0) if clamped_root => ("clamped-pinned", 3.926_602_312_047_919),
-                _ => ("pinned-pinned", PI),
-            };
-            let first_bending = lambda * lambda * (link.ei / (link.mass_per_length * link.length.powi(4))).sqrt();
-            Spin {
-                link: link.name,
-                omega: omega[j],
-                ends,
-                lambda,
-                first_bending,
-                ratio: (omega[j] / first_bending).powi(2),
-            }
-        })
-        .collect()
+    crate::spin::spin_of(&sys.model, &omega)
 }
 
 /// A warning for every link without geometric stiffening with (θ̇/ω₁)² ≥
@@ -278,11 +131,64 @@ pub fn spin_warnings(sys: &System, speed: f64) -> Vec<String> {
         .collect()
 }
 
+/// The peak compression of one link over a run, against its Euler load.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Buckling {
+    pub link: &'static str,
+    /// The largest compressive axial force over the samples (0 if the link is never in
+    /// compression), N.
+    pub peak_compression_n: f64,
+    /// Where along the link and at which crank angle it occurs.
+    pub at_m: f64,
+    pub crank_deg: f64,
+    /// π²EI/L², the Euler load of the link pinned at both ends, N.
+    pub euler_load_n: f64,
+    /// peak_compression / euler_load: how close the rigid-body loads come to buckling the link.
+    pub ratio: f64,
+}
+
+/// The peak compression of every link over the samples of a run, from the rigid-body
+/// inverse dynamics (the same axial force the geometric stiffness uses, whether or not the
+/// scene switches that on), with gravity and lumped masses as the scene's effects say.
+pub fn buckling(sys: &System, result: &crate::simulate::RunResult) -> Result<Vec<Buckling>, String> {
+    let model = &sys.model;
+    let masses = model.beam_masses(sys.terms.lumped_masses);
+    let g = sys.terms.gravity.unwrap_or([0.0, 0.0]);
+    let mut out: Vec<Buckling> = model
+        .links
+        .iter()
+        .map(|l| Buckling {
+            link: l.name,
+            peak_compression_n: 0.0,
+            at_m: 0.0,
+            crank_deg: 0.0,
+            euler_load_n: std::f64::consts::PI.powi(2) * l.ei / (l.length * l.length),
+            ratio: 0.0,
+        })
+        .collect();
+    for s in &result.samples {
+        let (_, states) = sys.states(s.time).map_err(|e| e.to_string())?;
+        for (j, p) in axial_forces(&model.mechanism, &states, &masses, g)?.iter().enumerate() {
+            let (min, xi) = minimum(p, model.links[j].length);
+            if -min > out[j].peak_compression_n {
+                out[j].peak_compression_n = -min;
+                out[j].at_m = xi;
+                out[j].crank_deg = s.crank_deg;
+            }
+        }
+    }
+    for b in &mut out {
+        b.ratio = b.peak_compression_n / b.euler_load_n;
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::{Branch, FourBarLengths, Ground};
+    use crate::kinematics::{AnyMechanism, Branch, FourBarLengths, Ground, DEAD_CENTRE_TOL};
     use crate::scene::Scene;
+    use crate::simulate::RunError;
 
     const INCH: f64 = 0.0254;
 

@@ -31,8 +31,8 @@ pub struct Constraints {
 }
 
 impl Constraints {
-    /// Axial rigidity of every element of every flexible link when `axial_rigid`, and the
-    /// rigid-body conditions of every rigid link.
+    /// Axial rigidity of every element of every flexible link when `axial_rigid`, the
+    /// rigid-body conditions of every rigid link, and the normal of every oblique slider guide.
     pub fn new(model: &Model, axial_rigid: bool) -> Constraints {
         let mut rows = Vec::new();
         for link in &model.links {
@@ -74,6 +74,25 @@ impl Constraints {
                     }
                 }
             }
+        }
+        // A slider on an oblique ground guide: no displacement along the guide's normal.
+        for ([u, v], [nx, ny]) in &model.guides {
+            rows.push(vec![
+                Term {
+                    dof: *u,
+                    link: 0,
+                    a: *nx,
+                    b: 0.0,
+                    c: 0.0,
+                },
+                Term {
+                    dof: *v,
+                    link: 0,
+                    a: *ny,
+                    b: 0.0,
+                    c: 0.0,
+                },
+            ]);
         }
         rows.retain(|r: &Vec<Term>| !r.is_empty());
         Constraints { rows }

@@ -24,6 +24,7 @@ pub mod report;
 pub mod rigid_fe;
 pub mod scene;
 pub mod simulate;
+pub mod spin;
 pub mod study;
 pub mod synthesis;
 pub mod thesis_errata;

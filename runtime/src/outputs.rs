@@ -119,7 +119,7 @@ pub fn summary_json(sys: &System, result: &RunResult, info: &RunInfo) -> serde_j
             )
         })
         .collect();
-    let buckling = crate::axial_force::buckling(sys, result).unwrap_or_default();
+    let buckling = crate::checks::buckling(sys, result).unwrap_or_default();
     let mut summary = serde_json::json!({
         "scene_file": info.scene_file,
         "title": info.scene.title,

@@ -150,7 +150,8 @@ pub fn report_md_with(sys: &System, result: &RunResult, info: &RunInfo, along: O
     }
     buckling_section(&mut md, sys, result);
     let tables: Option<toml::Table> = THESIS_TABLES.parse().ok();
-    if let (Some(t), 3) = (&tables, sys.model.links.len()) {
+    // The thesis' measurements are of its four-bar: the section is for a four-bar only.
+    if let (Some(t), crate::kinematics::AnyMechanism::FourBar(_)) = (&tables, &sys.model.mechanism) {
         experiment_section(&mut md, t, &peaks, rpm);
         if (rpm - 373.0).abs() < 0.5 {
             table_2_section(&mut md, t, result);
@@ -179,7 +180,7 @@ pub fn report_md_with(sys: &System, result: &RunResult, info: &RunInfo, along: O
 /// The peak compressive axial force of each link (rigid-body inverse dynamics) beside its
 /// Euler load: the geometric stiffness matters as this ratio approaches 1.
 fn buckling_section(md: &mut String, sys: &System, result: &RunResult) {
-    let Ok(rows) = crate::axial_force::buckling(sys, result) else { return };
+    let Ok(rows) = crate::checks::buckling(sys, result) else { return };
     let _ = writeln!(md, "\n## Axial compression against the Euler load\n");
     let _ = writeln!(
         md,

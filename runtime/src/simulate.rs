@@ -11,6 +11,7 @@ use crate::integrators::{ConditionNumbers, Dynamics, Integrator, IntegratorError
 use crate::kinematics::{
     AnyDrive, AnyMechanism, Branch, ConstantSpeed, CrankState, Drive, DrivenLink, FourBar, FourBarLengths, Ground, LinkState, Mechanism, SpinUp,
 };
+use crate::kinematics::{KinematicsError, DEAD_CENTRE_TOL};
 use crate::scene::{Axial, BranchSpec, DriveProfile, MechanismSpec, Scene, Start};
 
 /// Why a run did not produce results.
@@ -158,7 +159,7 @@ impl System {
     pub fn new(scene: &Scene) -> Result<System, RunError> {
         scene.validate("(scene)")?;
         let mech = mechanism(scene)?;
-        crate::checks::full_turn(&mech)?;
+        full_turn(&mech)?;
         let model = Model::new(scene, mech).map_err(RunError::Model)?;
         let fx = &scene.effects;
         let rayleigh = fx.rayleigh();
@@ -441,7 +442,7 @@ fn check_stiffness_now(sys: &mut System, count: usize) -> Result<(), RunError> {
                  (zero stiffness, made negative by the centrifugal term); use drive.mode = \"rigid\" or \"compliant\""
             } else if sys
                 .states(t)
-                .is_ok_and(|(_, states)| crate::checks::spin_at(sys, &states).iter().any(|s| s.ratio >= 0.5))
+                .is_ok_and(|(_, states)| crate::spin::spin_at(&sys.model, &states).iter().any(|s| s.ratio >= 0.5))
             {
                 ": a link spins near or above its first bending frequency, where the centrifugal softening \
                  -θ̇²M exceeds the bending stiffness; without geometric stiffening the linear \
@@ -604,8 +605,9 @@ pub(crate) fn sample(sys: &System, state: &State) -> Result<Sample, RunError> {
     let joints = model
         .joints
         .iter()
-        .map(|(name, uv)| {
-            let rigid = joint_position(&states, name);
+        .enumerate()
+        .map(|(k, (_, uv))| {
+            let rigid = model.joint_position(&states, k);
             (rigid, [uv[0].map_or(0.0, |d| x[d]), uv[1].map_or(0.0, |d| x[d])])
         })
         .collect();
@@ -619,15 +621,108 @@ pub(crate) fn sample(sys: &System, state: &State) -> Result<Sample, RunError> {
     })
 }
 
-/// The rigid position of a moving joint: A starts the coupler, B ends the rocker, the
-/// slider ends the connecting rod, the tip ends the driven link.
-fn joint_position(states: &[LinkState], joint: &str) -> [f64; 2] {
-    match (joint, states.len()) {
-        ("A", 2 | 3) => states[1].start,
-        ("B", 3) => states[2].end(),
-        ("slider", 2) => states[1].end(),
-        _ => states[0].end(),
+/// Whether the crank of `mechanism` can be driven through a whole revolution on its branch.
+///
+/// For a four-bar this is decided in closed form, not by sampling (a sample can step over a
+/// narrow forbidden band, or over the single angle of a change-point linkage's dead centre).
+/// With the diagonal f = |QA|, f² = a² + d² − 2ad cos θ₁ runs monotonically from (a − d)² at
+/// θ₁ = 0 to (a + d)² at θ₁ = π; the loop closes regularly where
+/// sin²μ = H/4b²c² ≥ tol² (H = 16·area(ABQ)², the kinematics' own test, [`DEAD_CENTRE_TOL`]),
+/// and H is a concave quadratic in f², so over a revolution sin²μ is smallest at θ₁ = 0 or π.
+/// Where it is too small the crank angles that fail follow from the two roots of
+/// H(f²) = 4b²c²·tol², f² = b² + c² ∓ 2bc √(1 − tol²).
+///
+/// Errors: [`KinematicsError::DeadCentre`] at θ₁ = 0 or 180° when the loop folds flat there
+/// (a change-point linkage, or one within the tolerance of it), [`RunError::CannotTurn`] with
+/// the band of crank angles where it does not close.
+pub fn full_turn(mechanism: &AnyMechanism) -> Result<(), RunError> {
+    let fb = match mechanism {
+        AnyMechanism::FourBar(fb) => fb,
+        AnyMechanism::SliderCrank(sc) => return slider_crank_turn(sc, mechanism.geometry()),
+        // A driven link turns freely.
+        AnyMechanism::DrivenLink(_) => return Ok(()),
+    };
+    let l = fb.lengths();
+    // In units of the longest link: the squares and products below overflow for a linkage of
+    // 1e100 m (it was said not to turn "from 180.000 to 180.000 deg"); the angles do not change.
+    let scale = l.crank.max(l.coupler).max(l.rocker).max(l.ground);
+    let (a, b, c, d) = (l.crank / scale, l.coupler / scale, l.rocker / scale, l.ground / scale);
+    let sin2 = |f2: f64| {
+        let f = f2.sqrt();
+        (b + c + f) * (b + c - f) * (f + b - c) * (f - b + c) / (4.0 * b * b * c * c)
+    };
+    let tol2 = DEAD_CENTRE_TOL * DEAD_CENTRE_TOL;
+    let (f2_min, f2_max) = ((a - d).powi(2), (a + d).powi(2));
+    let root = 2.0 * b * c * (1.0 - tol2).sqrt();
+    let (f2_lo, f2_hi) = (b * b + c * c - root, b * b + c * c + root);
+    let geometry = mechanism.geometry();
+    if f2_max < f2_lo || f2_min > f2_hi {
+        return Err(RunError::CannotTurn {
+            geometry,
+            from_deg: 0.0,
+            to_deg: 360.0,
+        });
     }
+    // The crank angle in [0, π] at which f² takes a value.
+    let angle_deg = |f2: f64| ((a * a + d * d - f2) / (2.0 * a * d)).clamp(-1.0, 1.0).acos().to_degrees();
+    for (f2_end, end_deg, outside) in [(f2_max, 180.0, f2_max > f2_hi), (f2_min, 0.0, f2_min < f2_lo)] {
+        let s2 = sin2(f2_end);
+        if s2 >= tol2 {
+            continue;
+        }
+        if s2 > -tol2 {
+            // The loop closes at the end itself, folded flat: a dead centre.
+            return Err(RunError::Kinematics(KinematicsError::DeadCentre {
+                geometry,
+                angle_deg: end_deg,
+                sin_mu: s2.max(0.0).sqrt(),
+            }));
+        }
+        debug_assert!(outside);
+        let limit = angle_deg(if end_deg == 0.0 { f2_lo } else { f2_hi });
+        let (from_deg, to_deg) = if end_deg == 0.0 { (-limit, limit) } else { (limit, 360.0 - limit) };
+        return Err(RunError::CannotTurn { geometry, from_deg, to_deg });
+    }
+    Ok(())
+}
+
+/// The slider-crank's [`full_turn`], in closed form: with q = e − a sin θ the rod closes where
+/// cos²θ₂ = (b − q)(b + q)/b² ≥ tol² (the kinematics' own test), and |q| is largest, a + |e|,
+/// at θ = 270° (e ≥ 0) or 90° (e < 0); the crank turns fully iff a + |e| < b (within the
+/// tolerance). The band where the loop does not close: |e − a sin θ| > b√(1 − tol²).
+fn slider_crank_turn(sc: &crate::kinematics::SliderCrank, geometry: crate::kinematics::Geometry) -> Result<(), RunError> {
+    let l = sc.lengths();
+    let scale = l.crank.max(l.rod).max(l.offset.abs());
+    let (a, b, e) = (l.crank / scale, l.rod / scale, l.offset / scale);
+    let tol2 = DEAD_CENTRE_TOL * DEAD_CENTRE_TOL;
+    let q_max = a + e.abs();
+    let cos2 = (b - q_max) * (b + q_max) / (b * b);
+    if cos2 >= tol2 {
+        debug_assert!(sc.crank_rotates_fully());
+        return Ok(());
+    }
+    if cos2 > -tol2 {
+        return Err(RunError::Kinematics(KinematicsError::DeadCentre {
+            geometry,
+            angle_deg: if e >= 0.0 { 270.0 } else { 90.0 },
+            sin_mu: cos2.max(0.0).sqrt(),
+        }));
+    }
+    // The band where q goes past ±b√(1 − tol²) on the side of the worst angle: for e ≥ 0,
+    // q > reach ⇔ sin θ < s = (e − reach)/a, θ ∈ (180° − asin s, 360° + asin s); for e < 0,
+    // q < −reach ⇔ sin θ > s = (e + reach)/a, θ ∈ (asin s, 180° − asin s).
+    let reach = b * (1.0 - tol2).sqrt();
+    let s = if e >= 0.0 { (e - reach) / a } else { (e + reach) / a };
+    if s.abs() >= 1.0 {
+        return Err(RunError::CannotTurn {
+            geometry,
+            from_deg: 0.0,
+            to_deg: 360.0,
+        });
+    }
+    let asin = s.asin().to_degrees();
+    let (from_deg, to_deg) = if e >= 0.0 { (180.0 - asin, 360.0 + asin) } else { (asin, 180.0 - asin) };
+    Err(RunError::CannotTurn { geometry, from_deg, to_deg })
 }
 
 /// The integrator a scene asks for, sized for `n` unknowns.

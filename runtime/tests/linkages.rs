@@ -695,7 +695,7 @@ fn the_slider_crank_has_geometric_stiffness_from_the_generic_axial_force() {
     let ked_runtime::kinematics::AnyMechanism::SliderCrank(sc) = sys.model.mechanism else {
         panic!("a slider-crank")
     };
-    let masses = ked_runtime::axial_force::link_masses(&sys.model, true);
+    let masses = sys.model.beam_masses(true);
     let mu = sys.model.links[0].mass_per_length;
     let slider = 0.1 * 4.448_221_615_260_5 / STANDARD_GRAVITY;
     let g = [0.0, -STANDARD_GRAVITY];
@@ -703,7 +703,7 @@ fn the_slider_crank_has_geometric_stiffness_from_the_generic_axial_force() {
     let (mut worst, mut scale): (f64, f64) = (0.0, 0.0);
     for i in 0..72 {
         let (_, states) = sys.states(period * i as f64 / 72.0).unwrap();
-        let p = ked_runtime::axial_force::axial_forces(&sys.model, &states, &masses, g).unwrap();
+        let p = ked_runtime::axial_force::axial_forces(&sys.model.mechanism, &states, &masses, g).unwrap();
         let st = [states[0], states[1]];
         let closed = slider_crank_loads(&sc, &st, &[LinkMass::uniform(mu); 2], slider, g).unwrap();
         let starts = [

@@ -14,9 +14,8 @@
 //! - A **drive** prescribes the angle of a link relative to the ground or to another link as a
 //!   function of time ([`DriveLaw`]); a linkage may have several.
 //! - A **lumped mass** sits at a point of a link, or at a joint, carried then by the link
-//!   [`Linkage::mass_carrier`] names: the one place that rule lives for the new modules
-//!   (`axial_force::link_masses` still has its own for the shorthand runtime, until the
-//!   elastic assembly is built from this data).
+//!   [`Linkage::mass_carrier`] names: the one place that rule lives (the rigid-body dynamics
+//!   and the elastic model, `assembly::Model::from_linkage`, both use it).
 //!
 //! Everything is SI. The scene tables that describe a linkage are parsed in [`scene`]; the
 //! runtime's older `fourbar`, `slider-crank` and `driven-link` scenes expand into this form in

@@ -169,7 +169,7 @@ pub fn expand(scene: &Scene) -> Result<Linkage, String> {
                 pin("M", side(None, [0.0, 0.0], "ground"), side(Some(0), [0.0, 0.0], "input.start"), [0.0, 0.0]),
                 pin("A", side(Some(0), [crank.0, 0.0], "input.end"), side(Some(1), [0.0, 0.0], "coupler.start"), a),
                 pin(
-                    "B",
+                    "slider",
                     side(Some(1), [rod.0, 0.0], "coupler.end"),
                     side(Some(2), [0.0, 0.0], "slider.center"),
                     bpos,
