@@ -290,11 +290,50 @@ impl Model {
             _ => return Err("the linkage has no drive that starts at t = 0".into()),
         };
         let link_states = mechanism.solve(CrankState::new(start_crank, 0.0, 0.0)).map_err(|e| e.to_string())?;
+        let lengths: Vec<f64> = link_states.iter().map(|s| s.length).collect();
+        let l = Layout::new(linkage, options, Some(&lengths))?;
+        Ok(Model {
+            mechanism,
+            links: l.links,
+            elements: l.elements,
+            lumped: l.lumped,
+            dofs: l.dofs,
+            labels: l.labels,
+            drive_dof: l.drive_dof,
+            drive_spring: l.drive_spring,
+            joints: l.joints,
+            joint_at: l.joint_at,
+            guides: l.guides,
+        })
+    }
+}
+
+/// The elastic layout of a linkage — links, elements, DOFs, lumped masses, joints — from its
+/// topology alone: everything of a [`Model`] but the kinematics that moves it. See
+/// [`Model::from_linkage`].
+#[derive(Clone, Debug)]
+pub struct Layout {
+    pub links: Vec<Link>,
+    pub elements: Vec<Element>,
+    pub lumped: Vec<LumpedMass>,
+    pub dofs: usize,
+    pub labels: Vec<String>,
+    pub drive_dof: Option<usize>,
+    pub drive_spring: Option<(f64, f64)>,
+    pub joints: Vec<(&'static str, [Option<usize>; 2])>,
+    pub joint_at: Vec<(usize, f64)>,
+    pub guides: Vec<([usize; 2], [f64; 2])>,
+}
+
+impl Layout {
+    /// The layout of `linkage`; `lengths`, when given, are the beams' lengths as the
+    /// kinematics has them (checked against the topology's, and used).
+    pub fn new(linkage: &Linkage, options: &ModelOptions, lengths: Option<&[f64]>) -> Result<Layout, String> {
         let beams: Vec<usize> = (0..linkage.links.len()).filter(|&i| linkage.links[i].beam().is_some()).collect();
-        if beams.len() != link_states.len() {
+        if let Some(l) = lengths.filter(|l| l.len() != beams.len()) {
             return Err(format!(
                 "the kinematics gives {} link states for the {} beams of the linkage",
-                link_states.len(),
+                l.len(),
                 beams.len()
             ));
         }
@@ -433,7 +472,7 @@ impl Model {
             // A rigid link moves as one body: one element carries every rigid motion.
             let n = if rigid { 1 } else { n_elements.unwrap_or(options.elements_per_link) };
             let topology_length = *length;
-            let length = link_states[j].length;
+            let length = lengths.map_or(topology_length, |l| l[j]);
             if (length - topology_length).abs() > 1e-9 * scale {
                 return Err(format!(
                     "link '{name}': the kinematics' length {length} m differs from the topology's {topology_length} m"
@@ -624,8 +663,7 @@ impl Model {
                 }
             }
         }
-        Ok(Model {
-            mechanism,
+        Ok(Layout {
             links,
             elements,
             lumped,
@@ -638,7 +676,9 @@ impl Model {
             guides,
         })
     }
+}
 
+impl Model {
     /// The rigid-body masses of the beams for the inverse dynamics: μ from the section, and
     /// the lumped masses (when `lumped`) at the beam ends [`Model::lumped`] puts them on —
     /// the one rule, [`Linkage::mass_carrier`], applied once in [`Model::from_linkage`].
@@ -872,4 +912,133 @@ pub(crate) fn to_local(g: &[f64], per_node: usize, c: f64, s: f64) -> [f64; 10] 
         out[iw] = -s * u + c * v;
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options() -> ModelOptions {
+        ModelOptions {
+            element: "quintic".into(),
+            elements_per_link: 1,
+            drive_mode: DriveMode::Rigid,
+            drive_spring: None,
+        }
+    }
+
+    fn layout(text: &str, file: &str) -> Result<Layout, String> {
+        let linkage = crate::topology::scene::parse(text, file).map_err(|e| e.to_string())?;
+        Layout::new(&linkage, &options(), None)
+    }
+
+    /// The five-bar of `scenes/linkages/`: two rigid cranks rigidly driven from the ground fix
+    /// their pins A and B; the couplers (4 quintic elements each) share P's translations.
+    /// Count by hand: left coupler w' at A, 3 interior nodes of (U, V, w', w''), P's (U, V) and
+    /// w' (w'' = 0 at a pin): 1 + 12 + 3; the right coupler the same without P's (U, V): 14.
+    #[test]
+    fn the_five_bar_layout_shares_the_coupler_pin_and_fixes_the_crank_pins() {
+        let l = layout(include_str!("../scenes/linkages/five-bar-two-drives.toml"), "five-bar").unwrap();
+        assert_eq!(l.dofs, 30, "{:?}", l.labels);
+        let names: Vec<_> = l.joints.iter().map(|(n, _)| *n).collect();
+        assert_eq!(names, ["A", "B", "P"]);
+        assert_eq!(l.joints[0].1, [None, None]);
+        assert_eq!(l.joints[1].1, [None, None]);
+        let p = l.joints[2].1;
+        assert!(p[0].is_some() && p[1].is_some());
+        // Both couplers' end nodes carry P's DOFs.
+        let ends: Vec<_> = [2, 3].iter().map(|&b| l.elements[l.links[b].elements.end - 1].dofs[6..8].to_vec()).collect();
+        assert_eq!(ends[0], p.to_vec());
+        assert_eq!(ends[1], p.to_vec());
+        // The 50 g at P rides on the left coupler (`on`), at its end.
+        assert_eq!(l.lumped.len(), 1);
+        assert_eq!((l.lumped[0].joint, l.lumped[0].at.0, l.lumped[0].dofs), ("P", 2, p));
+        assert!((l.lumped[0].at.1 - 0.2).abs() < 1e-15);
+        assert!((l.lumped[0].mass - 0.05).abs() < 1e-15);
+        assert_eq!(l.drive_dof, None, "the driven cranks are rigid and held");
+        assert!(l.guides.is_empty());
+    }
+
+    /// The offset slider-crank of `scenes/linkages/` gives the layout of the `slider-crank`
+    /// shorthand with the same data: the same DOFs (crank root w'', an interior node, A's
+    /// (U, V) and w'; the rigid rod's slopes; the slider's U only), the slider block's mass at
+    /// the rod's end.
+    #[test]
+    fn the_offset_slider_crank_file_and_its_shorthand_give_the_same_layout() {
+        let general = layout(include_str!("../scenes/linkages/offset-slider-crank-flexible-crank.toml"), "offset").unwrap();
+        let shorthand = Scene::parse(
+            r#"
+            [mechanism]
+            type = "slider-crank"
+            crank = "60 mm"
+            rod = "240 mm"
+            offset = "20 mm"
+            [drive]
+            speed = "600 rpm"
+            [material]
+            density = "7850 kg/m^3"
+            youngs_modulus = "200 GPa"
+            [section]
+            width = "20 mm"
+            depth = "6 mm"
+            [model]
+            elements_per_link = 2
+            [links.coupler]
+            rigid = true
+            [[lumped_masses]]
+            joint = "slider"
+            mass = "200 g"
+            "#,
+            "shorthand",
+        )
+        .unwrap();
+        let linkage = crate::topology::shorthand::expand(&shorthand).unwrap();
+        let short = Layout::new(&linkage, &options(), None).unwrap();
+        assert_eq!(general.dofs, 11, "{:?}", general.labels);
+        assert_eq!(short.dofs, general.dofs);
+        let strip = |labels: &[String]| {
+            labels
+                .iter()
+                .map(|s| s.split(['[', '.']).skip(1).collect::<Vec<_>>().join("."))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(strip(&short.labels), strip(&general.labels));
+        for l in [&general, &short] {
+            assert_eq!(l.lumped.len(), 1);
+            assert!(l.lumped[0].at.0 == 1 && (l.lumped[0].at.1 - 0.24).abs() < 1e-15, "{:?}", l.lumped[0].at);
+            assert!(
+                l.lumped[0].dofs[0].is_some() && l.lumped[0].dofs[1].is_none(),
+                "the slider moves along the guide only"
+            );
+            assert!((l.lumped[0].mass - 0.2).abs() < 1e-15);
+        }
+        assert_eq!(general.drive_dof, None);
+        assert_eq!(general.elements[0].dofs[2], None, "the crank root slope is held by the rigid drive");
+        assert!(general.elements[0].dofs[3].is_some(), "its w'' is free");
+    }
+
+    /// A guide at 30°: the slider keeps U and V, held by one row −U sin α + V cos α = 0.
+    #[test]
+    fn an_oblique_ground_guide_is_a_constraint_row_on_the_normal() {
+        let text = include_str!("../scenes/linkages/offset-slider-crank-flexible-crank.toml");
+        let oblique = text.replacen("angle = \"0 deg\"", "angle = \"30 deg\"", 1);
+        assert_ne!(oblique, text);
+        let l = layout(&oblique, "oblique").unwrap();
+        assert_eq!(l.dofs, 12);
+        assert_eq!(l.guides.len(), 1);
+        let ([u, v], [nx, ny]) = l.guides[0];
+        assert_eq!([Some(u), Some(v)], l.lumped[0].dofs);
+        assert!((nx + 0.5).abs() < 1e-15 && (ny - 0.75f64.sqrt()).abs() < 1e-15, "{nx} {ny}");
+    }
+
+    /// What the elastic model cannot hold yet is refused by name.
+    #[test]
+    fn ternary_links_and_moving_guides_are_refused_with_the_joint_named() {
+        let watt = layout(include_str!("../scenes/linkages/watt-ii-six-bar.toml"), "watt").unwrap_err();
+        assert!(watt.contains("joint 'C'") && watt.contains("bellcrank"), "{watt}");
+        let stephenson = layout(include_str!("../scenes/linkages/stephenson-iii-six-bar.toml"), "stephenson").unwrap_err();
+        assert!(stephenson.contains("ternary"), "{stephenson}");
+        let whitworth = layout(include_str!("../scenes/linkages/whitworth-quick-return.toml"), "whitworth").unwrap_err();
+        assert!(whitworth.contains("joint 'slot'") && whitworth.contains("moving guide"), "{whitworth}");
+    }
 }
