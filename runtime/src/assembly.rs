@@ -947,7 +947,7 @@ mod tests {
         let p = l.joints[2].1;
         assert!(p[0].is_some() && p[1].is_some());
         // Both couplers' end nodes carry P's DOFs.
-        let ends: Vec<_> = [2, 3].iter().map(|&b| l.elements[l.links[b].elements.end - 1].dofs[6..8].to_vec()).collect();
+        let ends: Vec<_> = [2, 3].iter().map(|&b| l.elements[l.links[b].elements.end - 1].dofs[4..6].to_vec()).collect();
         assert_eq!(ends[0], p.to_vec());
         assert_eq!(ends[1], p.to_vec());
         // The 50 g at P rides on the left coupler (`on`), at its end.
