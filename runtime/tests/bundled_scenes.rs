@@ -1,15 +1,18 @@
 //! Regression: every bundled scene in `runtime/scenes/` gives the results it gave before the
 //! elastic model was built from the general topology (issue 12 item 4).
 //!
-//! The expected values are measured, not derived: they are the `summary.json` peaks and
-//! revolutions of `ked run` (and the tip deflection of `ked transient` for the spin-up beam,
-//! which `ked run` refuses as diverged) from the `ked` binary built from main at commit
-//! 8b707f6ffc7d1a3bdbe007b7168f1111bd88633d, before any change of branch issue-12e, on each bundled scene with its default
-//! steady state (shooting) and with `--steady-state integrate` (revolution after revolution,
-//! the count that the steady-state criterion decides). The shorthand scenes now go through
-//! `topology::shorthand::expand` and `Model::from_linkage`; the measured difference is at most
-//! 2.4e-13 of a link's peak. The test allows 0.01 % of each value (issue 12's bound) plus
-//! 1e-9 microstrain for the zeros of rigid links, and the revolutions exactly.
+//! The expected values are measured, not derived: the `ked` binary built from main at commit
+//! 8b707f6ffc7d1a3bdbe007b7168f1111bd88633d, before any change of branch issue-12e, was run
+//! on each bundled scene, and its outputs recorded here: the `summary.json` peaks and
+//! revolutions of `ked run` with the default steady state (shooting) and with
+//! `--steady-state integrate` (revolution after revolution: the count the steady-state
+//! criterion decides); the tip deflection of `ked transient` for the spin-up beam (which
+//! `ked run` refuses as diverged); `ked modes` and `ked forces`. The shorthand scenes now go
+//! through `topology::shorthand::expand` and `Model::from_linkage`; the measured difference is
+//! at most 2.4e-13 of a link's peak (`modes.csv` and `forces.csv` are byte for byte the same).
+//! The test allows 0.01 % of each value (issue 12's bound) plus 1e-9 microstrain for the zeros
+//! of rigid links, and the revolutions exactly. A scene added after that commit has no
+//! baseline here.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -250,4 +253,146 @@ fn the_spin_up_beam_transient_gives_its_baseline_tip_deflection() {
         tips.last().unwrap()
     );
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// `ked modes` on every bundled scene, as measured at the baseline commit: the rows of
+/// `modes.csv` and the range over the turn of the first frequency (Hz) of the elastic and the
+/// dynamic variant. Frequencies to 0.01 % plus 1e-3 Hz: the thesis scene's free drive has a
+/// zero mode whose computed frequency is round-off (7e-5 Hz).
+const MODES: &[(&str, usize, [f64; 2], [f64; 2])] = &[
+    (
+        "hossne-fourbar-241rpm.toml",
+        2160,
+        [79.00505410217423, 79.12720101067933],
+        [71.00047745676744, 90.16752513936079],
+    ),
+    (
+        "hossne-fourbar-95rpm.toml",
+        2160,
+        [79.00505410217423, 79.12720101067933],
+        [77.85966566858905, 80.84970494938023],
+    ),
+    (
+        "hossne-fourbar-condensed.toml",
+        1440,
+        [79.1331151939021, 79.1331151939021],
+        [57.9313092846596, 97.23557230885643],
+    ),
+    (
+        "hossne-fourbar-flexible-crank.toml",
+        2160,
+        [9.167540765139476, 33.48573517143502],
+        [10.8781801756564, 40.81820542981483],
+    ),
+    (
+        "hossne-fourbar-thesis.toml",
+        2160,
+        [-12019.713460563047, 7.341094819046236e-05],
+        [-9.010062876521602, -2.288900452054721],
+    ),
+    (
+        "hossne-fourbar.toml",
+        2160,
+        [79.00505410217423, 79.12720101067933],
+        [57.90126532262609, 96.9429700942283],
+    ),
+    (
+        "kane-spin-up.toml",
+        2160,
+        [0.6044275881653173, 0.6044275881924105],
+        [0.7181940800158547, 0.718194080036643],
+    ),
+    (
+        "slider-crank.toml",
+        2160,
+        [113.85631847839723, 113.8704123450043],
+        [113.78723041204377, 113.85631847839723],
+    ),
+];
+
+/// `ked forces` on the four-bar scenes (the others are refused, exit 3): rows and the peak
+/// |input torque|, N·m, as measured at the baseline commit.
+const FORCES: &[(&str, usize, f64)] = &[
+    ("hossne-fourbar-241rpm.toml", 360, 21.704806527363928),
+    ("hossne-fourbar-95rpm.toml", 360, 3.3726326838287806),
+    ("hossne-fourbar-condensed.toml", 360, 51.992355974339596),
+    ("hossne-fourbar-flexible-crank.toml", 360, 51.992355974339596),
+    ("hossne-fourbar-thesis.toml", 360, 51.992355974339596),
+    ("hossne-fourbar.toml", 360, 51.992355974339596),
+];
+
+fn csv_rows(path: &Path) -> Vec<Vec<(String, String)>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines.map(|l| header.iter().cloned().zip(l.split(',').map(String::from)).collect()).collect()
+}
+
+fn field(row: &[(String, String)], name: &str) -> String {
+    row.iter().find(|(k, _)| k == name).unwrap_or_else(|| panic!("no column {name}")).1.clone()
+}
+
+#[test]
+fn ked_modes_and_ked_forces_give_their_baselines_on_every_bundled_scene() {
+    let mut failures = Vec::new();
+    for (name, rows, elastic, dynamic) in MODES {
+        let out = temp_dir(&format!("modes-{name}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_ked"))
+            .args(["modes", "--out"])
+            .arg(&out)
+            .arg(scene(name))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        let table = csv_rows(&out.join("modes.csv"));
+        if table.len() != *rows {
+            failures.push(format!("{name}: {} rows of modes.csv, baseline {rows}", table.len()));
+        }
+        for (variant, want) in [("elastic", elastic), ("dynamic", dynamic)] {
+            let f: Vec<f64> = table
+                .iter()
+                .filter(|r| field(r, "variant") == variant && field(r, "mode") == "1")
+                .map(|r| field(r, "frequency_hz").parse().unwrap())
+                .collect();
+            let got = [
+                f.iter().cloned().fold(f64::INFINITY, f64::min),
+                f.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+            ];
+            for (g, w) in got.iter().zip(want.iter()) {
+                if (g - w).abs() > 1e-4 * w.abs() + 1e-3 {
+                    failures.push(format!("{name}: {variant} first frequency {g} Hz, baseline {w} Hz"));
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    for entry in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")).unwrap() {
+        let path = entry.unwrap().path();
+        let Some(name) = path.file_name().and_then(|n| n.to_str()).filter(|n| n.ends_with(".toml")) else {
+            continue;
+        };
+        let out = temp_dir(&format!("forces-{name}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_ked"))
+            .args(["forces", "--out"])
+            .arg(&out)
+            .arg(&path)
+            .output()
+            .unwrap();
+        match FORCES.iter().find(|(n, _, _)| *n == name) {
+            Some((_, rows, torque)) => {
+                assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+                let table = csv_rows(&out.join("forces.csv"));
+                let peak = table.iter().map(|r| field(r, "torque_N_m").parse::<f64>().unwrap().abs()).fold(0.0, f64::max);
+                if table.len() != *rows || !close(peak, *torque) {
+                    failures.push(format!(
+                        "{name}: forces {} rows, peak torque {peak} N m; baseline {rows}, {torque}",
+                        table.len()
+                    ));
+                }
+            }
+            None => assert_eq!(o.status.code(), Some(3), "{name}: ked forces was refused at the baseline"),
+        }
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
