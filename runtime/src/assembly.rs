@@ -281,8 +281,9 @@ impl Model {
     /// `mechanism` gives the link states of the beams, in the linkage's order of beams; the
     /// lengths must agree with the topology's.
     ///
-    /// Not yet in the elastic model (refused with the link or joint named): joints between a
-    /// beam's ends or off its axis (ternary links), blocks joined at more than one point,
+    /// A joint between a beam's ends, on its axis (a ternary beam), must fall on a node of the
+    /// beam's uniform mesh. Not yet in the elastic model (refused with the link or joint
+    /// named): joints off a beam's axis (brackets), blocks joined at more than one point,
     /// prismatic joints on a moving guide and drives relative to a moving link.
     pub fn from_linkage(linkage: &Linkage, options: &ModelOptions, mechanism: AnyMechanism) -> Result<Model, String> {
         let start_crank = match linkage.drives.first().map(|d| d.law.at(0.0)) {
@@ -357,6 +358,12 @@ impl Layout {
                 site_of(Body::Link(i), [length, 0.0], &mut sites),
             ]);
         }
+        // Elements along a beam: a rigid link moves as one body, one element carries every
+        // rigid motion.
+        let elements_of = |i: usize| match &linkage.links[i].kind {
+            LinkKind::Beam { flexible: false, .. } | LinkKind::Block { .. } => 1,
+            LinkKind::Beam { elements, .. } => elements.unwrap_or(options.elements_per_link),
+        };
         let mut joint_sites = Vec::new();
         for j in &linkage.joints {
             for side in [&j.a, &j.b] {
@@ -364,11 +371,17 @@ impl Layout {
                     let link = &linkage.links[i];
                     match link.beam() {
                         Some((length, _)) if !(same(side.point, [0.0, 0.0]) || same(side.point, [length, 0.0])) => {
-                            return Err(format!(
-                                "joint '{}': the elastic model joins beams at their ends only; '{}' is not an end of link '{}' \
-                                 (ternary links are not yet in the elastic model)",
-                                j.name, side.label, link.name
-                            ))
+                            // A joint between the ends, on the axis, sits on a node of the beam's
+                            // uniform mesh; off the axis (a bracket) it is not yet modelled.
+                            let n = elements_of(i) as f64;
+                            let node = (side.point[0] / length * n).round();
+                            if side.point[1].abs() > 1e-9 * scale || !same(side.point, [length * node / n, 0.0]) || node <= 0.0 || node >= n {
+                                return Err(format!(
+                                    "joint '{}': '{}' of link '{}' is neither an end nor a node of its {} elements on its axis \
+                                     (brackets off the axis and joints between nodes are not yet in the elastic model)",
+                                    j.name, side.label, link.name, n
+                                ));
+                            }
                         }
                         None if !same(side.point, [0.0, 0.0]) => {
                             return Err(format!(
@@ -458,7 +471,7 @@ impl Layout {
                 length,
                 section,
                 flexible,
-                elements: n_elements,
+                elements: _,
                 element,
                 effects,
             } = &topo.kind
@@ -469,8 +482,7 @@ impl Layout {
             let rigid = !flexible;
             let kind_name = element.clone().unwrap_or_else(|| options.element.clone());
             let kind = Kind::from_name(&kind_name).ok_or_else(|| format!("link '{name}': unknown element {kind_name}"))?;
-            // A rigid link moves as one body: one element carries every rigid motion.
-            let n = if rigid { 1 } else { n_elements.unwrap_or(options.elements_per_link) };
+            let n = elements_of(li);
             let topology_length = *length;
             let length = lengths.map_or(topology_length, |l| l[j]);
             if (length - topology_length).abs() > 1e-9 * scale {
@@ -486,10 +498,14 @@ impl Layout {
             let mut free_end = false;
             let mut clamped_root = false;
             for node in 0..=n {
+                let is_end = node == 0 || node == n;
                 let site = match node {
                     0 => Some(beam_ends[j][0]),
                     _ if node == n => Some(beam_ends[j][1]),
-                    _ => None,
+                    // A joint on an interior node (a ternary beam).
+                    _ => sites
+                        .iter()
+                        .position(|(b, p)| *b == Body::Link(li) && same(*p, [topology_length * node as f64 / n as f64, 0.0])),
                 };
                 let mut d = Vec::with_capacity(k + 2);
                 let g = site.map(|s| group[s]);
@@ -524,7 +540,7 @@ impl Layout {
                                 group_dofs[g] = Some(uv);
                                 if !at_ground {
                                     joints.push((gname, uv));
-                                    joint_at.push((j, if node == 0 { 0.0 } else { length }));
+                                    joint_at.push((j, length * node as f64 / n as f64));
                                 }
                                 uv
                             }
@@ -532,10 +548,10 @@ impl Layout {
                         if !at_ground {
                             // The joint's position is read off the last beam that reaches it.
                             if let Some(p) = joints.iter().position(|(jn, _)| *jn == group_name(g)) {
-                                joint_at[p] = (j, if node == 0 { 0.0 } else { length });
+                                joint_at[p] = (j, length * node as f64 / n as f64);
                             }
                         }
-                        free_end |= !joint_sites.iter().flatten().any(|&s| group[s] == g);
+                        free_end |= is_end && !joint_sites.iter().flatten().any(|&s| group[s] == g);
                         d.extend(uv);
                     }
                     None => {
@@ -551,7 +567,9 @@ impl Layout {
                             DriveMode::Free | DriveMode::Compliant => false,
                         },
                         // A pin carries no moment: w'' = 0 (Fig. 22); also at a free end.
-                        Some(_) => order == 2,
+                        Some(_) if is_end => order == 2,
+                        // A pin between the ends loads the beam with a force, not a moment.
+                        Some(_) => false,
                         None => false,
                     } || rigid && order >= 2;
                     if at_ground && driven.is_some() && order == 1 {
@@ -1031,13 +1049,40 @@ mod tests {
         assert!((nx + 0.5).abs() < 1e-15 && (ny - 0.75f64.sqrt()).abs() < 1e-15, "{nx} {ny}");
     }
 
+    /// The Stephenson III six-bar: the second dyad starts at the coupler's middle node C (node
+    /// 2 of 4), which keeps its slopes (a pin between the ends carries a force, not a moment).
+    /// Count by hand (quintic): coupler 1 + 4 + 4 (C) + 4 + 3 (B) = 16; rocker (rigid, one
+    /// element) w' at each end = 2; link5 1 + 12 + 3 (E) = 16; link6 2: 36.
+    #[test]
+    fn the_stephenson_coupler_shares_its_middle_node_with_the_second_dyad() {
+        let l = layout(include_str!("../scenes/linkages/stephenson-iii-six-bar.toml"), "stephenson").unwrap();
+        assert_eq!(l.dofs, 36, "{:?}", l.labels);
+        let c = l.joints.iter().find(|(n, _)| *n == "C").unwrap().1;
+        let coupler = &l.links[1];
+        let middle = &l.elements[coupler.elements.start + 1].dofs[4..8];
+        assert_eq!(&middle[..2], &c[..]);
+        assert!(middle[2].is_some() && middle[3].is_some(), "w' and w'' free at an interior pin");
+        let link5 = &l.elements[l.links[3].elements.start].dofs[..4];
+        assert_eq!(&link5[..2], &c[..]);
+        assert!(link5[2].is_some() && link5[3].is_none(), "w'' = 0 at link5's pinned end");
+        let k = l.joints.iter().position(|(n, _)| *n == "C").unwrap();
+        assert!(l.joint_at[k].0 == 3 && l.joint_at[k].1 == 0.0, "{:?}", l.joint_at[k]);
+        let bad = include_str!("../scenes/linkages/stephenson-iii-six-bar.toml").replacen(
+            "elements = 4
+points",
+            "elements = 3
+points",
+            1,
+        );
+        let err = layout(&bad, "stephenson-3").unwrap_err();
+        assert!(err.contains("joint 'C'") && err.contains("3 elements"), "{err}");
+    }
+
     /// What the elastic model cannot hold yet is refused by name.
     #[test]
     fn ternary_links_and_moving_guides_are_refused_with_the_joint_named() {
         let watt = layout(include_str!("../scenes/linkages/watt-ii-six-bar.toml"), "watt").unwrap_err();
         assert!(watt.contains("joint 'C'") && watt.contains("bellcrank"), "{watt}");
-        let stephenson = layout(include_str!("../scenes/linkages/stephenson-iii-six-bar.toml"), "stephenson").unwrap_err();
-        assert!(stephenson.contains("ternary"), "{stephenson}");
         let whitworth = layout(include_str!("../scenes/linkages/whitworth-quick-return.toml"), "whitworth").unwrap_err();
         assert!(whitworth.contains("joint 'slot'") && whitworth.contains("moving guide"), "{whitworth}");
     }
