@@ -5,6 +5,7 @@
 pub mod assembly;
 pub mod axial_force;
 pub mod checks;
+pub mod conditioning;
 pub mod constraints;
 pub mod effects;
 pub mod integrators;

@@ -262,7 +262,7 @@ impl Analyser {
 }
 
 /// φᵀ M_e φ summed over each link's elements (global element mass blocks).
-fn kinetic_shares(model: &Model, states: &[crate::kinematics::LinkState], phi: &[f64]) -> Vec<f64> {
+pub(crate) fn kinetic_shares(model: &Model, states: &[crate::kinematics::LinkState], phi: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; model.links.len()];
     for el in &model.elements {
         let link = &model.links[el.link];

@@ -631,7 +631,17 @@ pub fn shoot(
             log: &log,
             next: 0,
         };
-        let (samples, end, condition_report, s) = sample_revolution(&mut replay, integrator, &z, full, dt, steps, &start_coordinates)?;
+        let (samples, end, condition_report, s) = sample_revolution(&mut replay, integrator, &z, full, dt, steps, &start_coordinates).map_err(|e| match e {
+            // The run's own divergence error, with its integrator and step.
+            PeriodicError::Run(RunError::Diverged { crank_deg, time, what, .. }) => PeriodicError::Run(RunError::Diverged {
+                crank_deg,
+                time,
+                what,
+                integrator: crate::simulate::integrator_name(&scene.integrator),
+                step_deg: scene.integrator.step_deg,
+            }),
+            e => e,
+        })?;
         stats.accepted += s.accepted;
         stats.rejected += s.rejected;
         let closure = relative(&end, &z, n, full);
@@ -712,7 +722,18 @@ fn sample_revolution(
     let mut condition = None;
     let stride = steps.div_ceil(72);
     for step in 0..steps {
-        samples.push(crate::simulate::sample(replay.sys, &state)?);
+        let sample = crate::simulate::sample(replay.sys, &state)?;
+        // The same check as `simulate::run`: a non-finite DOF or a deflection beyond the link.
+        crate::simulate::divergence(replay.sys, state.t, &state.x, Some(sample.deflection_ratio)).map_err(|what| {
+            PeriodicError::Run(RunError::Diverged {
+                crank_deg: 360.0 * state.t / period,
+                time: state.t,
+                what,
+                integrator: String::new(),
+                step_deg: f64::NAN,
+            })
+        })?;
+        samples.push(sample);
         if replay.sys.prepare_step(state.t, &mut state)? {
             replay.log = &[];
             integrator.start(replay, &mut state).map_err(fail(state.t))?;

@@ -697,3 +697,99 @@ fn issue11_a_scene_built_in_code_is_validated_by_the_run() {
     let e = System::new(&scene).err().expect("refused").to_string();
     assert!(e.contains("section.width") && e.contains("must be positive"), "{e}");
 }
+
+/// Issue 11: numerical failures name the field, its value, the ratio and its bound. Before,
+/// a tiny width failed as a bare "negative mode", a tiny density and a huge modulus as
+/// "shooting did not close" (exit 4), none naming an input.
+#[test]
+fn issue11_a_tiny_width_density_or_huge_modulus_is_named_with_its_ratio() {
+    let dir = temp_dir("scales");
+    let run = |name: &str, text: &str| {
+        std::fs::write(dir.join(name), text).unwrap();
+        let o = ked(&[os("run"), os(name), os("--out"), os("out"), os("--quiet")], &dir);
+        assert!(!dir.join("out").exists());
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let (code, stderr) = run("width.toml", &edited("width =", "width = \"1e-9 in\""));
+    assert_eq!(code, Some(3), "{stderr}");
+    for says in ["negative mode", "likely at fault", "(θ̇/ω_min)²", "≥ 1", "lumped mass at joint", "section.width"] {
+        assert!(stderr.contains(says), "{stderr} does not say {says}");
+    }
+    // Warned before the run (the wave speed, and Newmark keeping the overdamped stiff modes
+    // undamped), and the failure to close names the density again.
+    let (code, stderr) = run("density.toml", &edited("density =", "density = \"1e-9 kg/m^3\""));
+    assert_eq!(code, Some(4), "{stderr}");
+    let (warned, failed) = stderr.split_once("ked: error:").unwrap();
+    for says in [
+        "material.density = 1.000e-9 kg/m^3",
+        "wave speed",
+        "outside 10 to 2e4 m/s",
+        "the integrator rings",
+    ] {
+        assert!(warned.contains(says), "{stderr} does not warn {says}");
+    }
+    for says in [
+        "shooting did not close",
+        "likely at fault",
+        "material.density = 1.000e-9 kg/m^3",
+        "lumped mass at joint",
+    ] {
+        assert!(failed.contains(says), "{stderr} does not say {says}");
+    }
+    let (code, stderr) = run("modulus.toml", &edited("youngs_modulus =", "youngs_modulus = \"1e25 Pa\""));
+    assert_eq!(code, Some(3), "{stderr}");
+    for says in ["material.youngs_modulus = 1.000e25 Pa", "wave speed", "ω_min·h", "bound ω_min·h ≤ π"] {
+        assert!(stderr.contains(says), "{stderr} does not say {says}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 11: shooting's own revolution is under the run's divergence check. A resonance with
+/// almost no damping has a periodic solution whose deflection is several link lengths:
+/// shooting found it and `ked run` exited 0 with a warning; now it stops as diverged (exit 5).
+#[test]
+fn issue11_shooting_stops_at_a_deflection_beyond_the_link() {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/scenes/near-resonance.toml"))
+        .unwrap()
+        .replace("damping_ratio = 0.02", "damping_ratio = 0.0002");
+    let dir = temp_dir("shooting-diverges");
+    std::fs::write(dir.join("s.toml"), text).unwrap();
+    let o = ked(&[os("run"), os("s.toml"), os("--out"), os("out"), os("--quiet")], &dir);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(5), "{stderr}");
+    for says in ["diverged at crank angle", "times its link's length", "Newmark", "0.16 deg"] {
+        assert!(stderr.contains(says), "{stderr} does not say {says}");
+    }
+    assert!(!dir.join("out").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 11: an elastic energy growing without a source. The 4-element spin-up beam under
+/// undamped Newmark at 3.6° sits at a 3.8 mm tip deflection after its spin-up, then grows
+/// from t ≈ 27 s and passed the deflection bound (10 m) only at t = 36.1 s; the energy
+/// criterion stops it earlier, at a tip deflection of centimetres. Generalized-α, which
+/// damps the growing modes, runs the same 40 s to the end.
+#[test]
+fn issue11_an_energy_growing_without_a_source_stops_the_transient() {
+    let dir = temp_dir("energy");
+    let kane = std::fs::read_to_string(scene_path("kane-spin-up.toml")).unwrap();
+    std::fs::write(dir.join("newmark.toml"), &kane).unwrap();
+    std::fs::write(dir.join("alpha.toml"), kane.replace("method = \"newmark\"", "method = \"generalized-alpha\"")).unwrap();
+    let o = ked(&[os("transient"), os("newmark.toml"), os("--duration"), os("40"), os("--out"), os("o1")], &dir);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(5), "{stderr}");
+    for says in [
+        "elastic energy grows without a source",
+        "criterion",
+        "generalized-alpha",
+        "smaller integrator.step_deg",
+    ] {
+        assert!(stderr.contains(says), "{stderr} does not say {says}");
+    }
+    let t: f64 = stderr.split("(t = ").nth(1).and_then(|r| r.split(' ').next()).unwrap().parse().unwrap();
+    assert!((27.0..36.0).contains(&t), "stopped at t = {t}: {stderr}");
+    assert!(!dir.join("o1").exists());
+    let o = ked(&[os("transient"), os("alpha.toml"), os("--duration"), os("40"), os("--out"), os("o2")], &dir);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}

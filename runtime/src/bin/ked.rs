@@ -108,6 +108,17 @@ impl From<ked_runtime::periodic::PeriodicError> for Failure {
 }
 
 impl Failure {
+    /// A failure of the model or of the run with the inputs likely at fault
+    /// ([`ked_runtime::conditioning::likely_cause`]) on a line of its own.
+    fn likely_cause(mut self, scene: &ked_runtime::scene::Scene, sys: &ked_runtime::simulate::System) -> Failure {
+        if matches!(self.code, exit::MODEL | exit::NOT_STEADY | exit::DIVERGED) {
+            if let Some(why) = ked_runtime::conditioning::likely_cause(scene, sys) {
+                self.message = format!("{}\n  likely at fault: {why}", self.message);
+            }
+        }
+        self
+    }
+
     /// The same failure with the scene file's name in front.
     fn in_file(mut self, file: &str) -> Failure {
         if !self.message.starts_with(file) {
@@ -650,6 +661,9 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
                 eprintln!("ked: warning: {w}");
             }
             let s = ked_runtime::transient::write_transient(&scene, duration, &out).map_err(|e| Failure::from(e).in_file(&file))?;
+            for w in &s.warnings {
+                eprintln!("ked: warning: {w}");
+            }
             println!(
                 "{file}: {} steps over {duration} s; largest |tip deflection| per link, m (over the run / at full speed):",
                 s.steps
@@ -1037,7 +1051,10 @@ fn run_scene(
     }
     let started = std::time::Instant::now();
     let mut sys = System::new(&scene).map_err(|e| Failure::from(e).in_file(&file))?;
-    check_stiffness(&mut sys, 72).map_err(|e| Failure::from(e).in_file(&file))?;
+    for w in ked_runtime::conditioning::check(&scene, &sys).map_err(|e| Failure::from(e).in_file(&file))? {
+        eprintln!("ked: warning: {w}");
+    }
+    check_stiffness(&mut sys, 72).map_err(|e| Failure::from(e).likely_cause(&scene, &sys).in_file(&file))?;
     let mut integ = ked_runtime::simulate::integrator(&scene.integrator, ked_runtime::integrators::Dynamics::dofs(&sys));
     let mut bar: Option<indicatif::ProgressBar> = None;
     let max = scene.run.max_revolutions as u64;
@@ -1056,7 +1073,8 @@ fn run_scene(
         }
     };
     let method = ked_runtime::periodic::resolve(&scene, ked_runtime::integrators::Dynamics::dofs(&sys));
-    let (result, periodic_warnings) = periodic_run(&scene, &mut sys, integ.as_mut(), method, &mut progress).map_err(|e| e.in_file(&file))?;
+    let (result, periodic_warnings) =
+        periodic_run(&scene, &mut sys, integ.as_mut(), method, &mut progress).map_err(|e| e.likely_cause(&scene, &sys).in_file(&file))?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -1194,7 +1212,10 @@ fn study(
     let scene = ked_runtime::scene::Scene::load(path)?;
     ked_runtime::output_dir::check(out, &[path])?;
     let mut sys = ked_runtime::simulate::System::new(&scene).map_err(|e| Failure::from(e).in_file(&file))?;
-    ked_runtime::simulate::check_stiffness(&mut sys, 72).map_err(|e| Failure::from(e).in_file(&file))?;
+    for w in ked_runtime::conditioning::check(&scene, &sys).map_err(|e| Failure::from(e).in_file(&file))? {
+        eprintln!("ked: warning: {w}");
+    }
+    ked_runtime::simulate::check_stiffness(&mut sys, 72).map_err(|e| Failure::from(e).likely_cause(&scene, &sys).in_file(&file))?;
     let mut plan = Plan { repeats, ..Plan::new(quick) };
     if let Some(e) = elements {
         if e.is_empty() || e.len() > 16 || e.iter().any(|&n| n == 0 || n > 64) {
