@@ -19,7 +19,7 @@
 //!   model damps that the integrator keeps is warned about ([`UNDAMPED_SURVIVAL`]);
 //! - the condition number κ of the equilibrated effective matrix (1 − α_m)M + (1 − α_f)(γhC +
 //!   βh²K) the implicit integrators factor: κ·ε against shooting's closure target (warned)
-//!   and against `run.steady_tolerance` (refused).
+//!   and against [`MAX_ROUNDOFF`] (refused).
 //!
 //! [`likely_cause`] turns the same numbers into the "likely at fault" line of a failure during
 //! or before a run (a negative stiffness, a diverged or unclosed run): the lowest mode, the
@@ -63,6 +63,11 @@ pub const UNDAMPED_SURVIVAL: f64 = 0.5;
 
 /// See [`UNDAMPED_SURVIVAL`].
 pub const PHYSICAL_DECAY: f64 = 1e-3;
+
+/// κ·ε of the effective matrix above this refuses an implicit run: each step's solve would
+/// keep fewer than three digits, coarser than the default `run.steady_tolerance` (1e-3) that
+/// the steady state is judged by.
+pub const MAX_ROUNDOFF: f64 = 1e-3;
 
 /// A lumped mass heavier than the links at its joint by more than this is named as a likely cause of a failure (not warned about before the run: a heavy
 /// mass on light links is a valid model).
@@ -363,13 +368,10 @@ pub fn scales(scene: &Scene, sys: &System) -> Result<Scales, RunError> {
                 num(kappa),
                 num(digits)
             );
-            if digits > scene.run.steady_tolerance {
+            if digits > MAX_ROUNDOFF {
                 findings.push((
                     true,
-                    format!(
-                        "{what}, above run.steady_tolerance = {}: the result would be round-off. Likely at fault: {fields}",
-                        scene.run.steady_tolerance
-                    ),
+                    format!("{what}, above {MAX_ROUNDOFF:e}: the result would keep fewer than three digits. Likely at fault: {fields}"),
                 ));
             } else if digits > crate::periodic::CLOSURE_TARGET {
                 findings.push((

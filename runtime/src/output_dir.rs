@@ -19,8 +19,11 @@
 //! handler, so a signal never falls between them. A SIGKILL can leave a `.NAME.partial-PID`
 //! (a run killed while computing or writing), a `.NAME.lock` or, killed between the two
 //! renames, a `.NAME.old-PID` holding the previous output; the next [`check`] of the same
-//! target removes partial directories and locks whose process is gone, and puts an `.old`
-//! back when the target is missing (else removes it).
+//! target removes partial directories and locks that no live process holds (each run holds a
+//! `flock` on its partial directory and on the lock, which the kernel releases when the
+//! process dies, so a PID given anew to another process does not keep a leftover), and puts
+//! an `.old` back when the target is missing (else removes it). A path that goes through a
+//! symbolic link in any of its directories is refused like a link at its end.
 //!
 //! Two runs onto one target at once both succeed: their replacements are serialised by the
 //! `.NAME.lock` file and the later one wins.
@@ -141,8 +144,36 @@ fn pid_alive(pid: u32) -> bool {
     }
 }
 
-/// Removes what interrupted runs onto `parent/name` left: partial directories and locks whose
-/// process is gone; an `.old` backup goes back into place when the target is missing.
+/// Takes an exclusive `flock` on an open file or directory without waiting: `Ok(true)` taken,
+/// `Ok(false)` another open file holds it. The kernel releases it when the holder's file is
+/// closed, and so when its process dies however it dies: unlike a PID written in a file, a
+/// lock cannot be kept alive by an unrelated process that was given the same PID.
+fn try_lock(file: &std::fs::File) -> std::io::Result<bool> {
+    use std::os::fd::AsRawFd as _;
+    // SAFETY: flock on a file descriptor that `file` keeps open for the call.
+    if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } == 0 {
+        return Ok(true);
+    }
+    let e = std::io::Error::last_os_error();
+    if e.raw_os_error() == Some(libc::EWOULDBLOCK) {
+        Ok(false)
+    } else {
+        Err(e)
+    }
+}
+
+/// Whether a live process holds the lock of a leftover (a partial directory or a lock file);
+/// `true` when it cannot be told (a leftover is kept rather than risk a live run's files).
+fn held(path: &Path) -> bool {
+    match std::fs::File::open(path) {
+        Ok(f) => !try_lock(&f).unwrap_or(false),
+        Err(_) => true,
+    }
+}
+
+/// Removes what interrupted runs onto `parent/name` left: partial directories and locks that
+/// no live process holds (their `flock`, see [`try_lock`]); an `.old` backup goes back into
+/// place when the target is missing.
 fn clean_stale(parent: &Path, name: &str) {
     let Ok(entries) = std::fs::read_dir(parent) else { return };
     let partial = format!(".{name}.partial-");
@@ -153,7 +184,14 @@ fn clean_stale(parent: &Path, name: &str) {
         let file = e.file_name().to_string_lossy().into_owned();
         let path = e.path();
         if let Some(pid) = file.strip_prefix(&partial) {
-            if pid.parse::<u32>().is_ok_and(|p| !pid_alive(p)) {
+            // A directory: held by its writer's AtomicDir. A file (`write_file`'s temporary)
+            // is not locked, and goes by its PID.
+            let stale = if path.is_dir() {
+                pid != std::process::id().to_string() && !held(&path)
+            } else {
+                pid.parse::<u32>().is_ok_and(|p| !pid_alive(p))
+            };
+            if stale {
                 remove_path(&path);
             }
         } else if file == old
@@ -166,11 +204,14 @@ fn clean_stale(parent: &Path, name: &str) {
             } else {
                 remove_path(&path);
             }
-        } else if file == lock {
-            let holder = std::fs::read_to_string(&path).ok().and_then(|s| s.trim().parse::<u32>().ok());
-            if holder.is_some_and(|p| !pid_alive(p)) {
-                let _ = std::fs::remove_file(&path);
-            }
+        } else if file
+            .strip_prefix(&format!(".{name}.creating-"))
+            .is_some_and(|p| p.parse::<u32>().is_ok_and(|p| !pid_alive(p)))
+        {
+            // Killed in the instant between creating and renaming (by PID: not yet locked).
+            remove_path(&path);
+        } else if file == lock && !held(&path) {
+            let _ = std::fs::remove_file(&path);
         }
     }
 }
@@ -247,6 +288,28 @@ fn absolute(path: &Path) -> Option<PathBuf> {
     Some(parent.canonicalize().ok()?.join(name))
 }
 
+/// Refuses a path any of whose directories, as written, is a symbolic link: ked would write
+/// through it into a place the path does not name (the last component is [`check_owned`]'s).
+fn refuse_linked_components(target: &Path) -> Result<(), OutputError> {
+    let mut prefix = PathBuf::new();
+    let parts: Vec<Component> = target.components().collect();
+    for c in &parts[..parts.len().saturating_sub(1)] {
+        prefix.push(c);
+        if matches!(c, Component::Normal(_)) && prefix.symlink_metadata().is_ok_and(|m| m.file_type().is_symlink()) {
+            let to = std::fs::read_link(&prefix).map(|p| p.display().to_string()).unwrap_or_default();
+            return Err(refused(
+                target,
+                format!(
+                    "goes through {}, a symbolic link (to {to}): ked writes only where the path itself names",
+                    prefix.display()
+                ),
+                "give the path with the link resolved (e.g. from realpath), or another --out",
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Checks, before any work, that `target` can receive a command's output directory, and
 /// removes what interrupted runs onto it left (see the module doc for the rule). `inputs` are
 /// the files the command reads (its scene, a template): a target that holds one is refused.
@@ -272,6 +335,7 @@ pub fn check(target: &Path, inputs: &[&Path]) -> Result<(), OutputError> {
             ))
         }
     }
+    refuse_linked_components(target)?;
     let abs = absolute(target).ok_or_else(|| refused(target, "cannot be resolved", "give another --out"))?;
     if abs.components().any(|c| c.as_os_str() == ".git") {
         return Err(refused(target, "is inside a .git directory", "give an --out outside the repository's metadata"));
@@ -306,45 +370,53 @@ pub fn check(target: &Path, inputs: &[&Path]) -> Result<(), OutputError> {
     Ok(())
 }
 
-/// Holds `.NAME.lock` while a replacement runs; removed on drop.
-struct Lock(PathBuf);
+/// Holds `.NAME.lock` (its `flock`) while a replacement runs; removed on drop. The file holds
+/// the holder's PID for the message only: whether it is held is the kernel's lock.
+struct Lock(PathBuf, #[allow(dead_code)] std::fs::File);
 
 impl Lock {
     fn take(parent: &Path, name: &str) -> Result<Lock, OutputError> {
+        use std::os::unix::fs::MetadataExt as _;
         let path = parent.join(format!(".{name}.lock"));
         let started = std::time::Instant::now();
         loop {
-            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
-                Ok(mut f) => {
-                    let _ = write!(f, "{}", std::process::id());
-                    return Ok(Lock(path));
+            let mut f = std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+                .map_err(io(&path, "cannot create the lock"))?;
+            if try_lock(&f).map_err(io(&path, "cannot lock"))? {
+                // The holder before us may have removed the file after we opened it: the lock
+                // counts only on the file the path still names.
+                let same = match (f.metadata(), path.metadata()) {
+                    (Ok(a), Ok(b)) => a.ino() == b.ino() && a.dev() == b.dev(),
+                    _ => false,
+                };
+                if !same {
+                    continue;
                 }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let holder = std::fs::read_to_string(&path).ok().and_then(|s| s.trim().parse::<u32>().ok());
-                    if holder.is_some_and(|p| !pid_alive(p)) {
-                        let _ = std::fs::remove_file(&path);
-                        continue;
-                    }
-                    if started.elapsed().as_secs() >= 30 {
-                        return Err(refused(
-                            &parent.join(name),
-                            format!(
-                                "another ked process ({}) has been replacing it for 30 s",
-                                holder.map_or("?".into(), |p| p.to_string())
-                            ),
-                            &format!("wait for it, or remove {} if no ked is running", path.display()),
-                        ));
-                    }
-                    std::thread::sleep(std::time::Duration::from_millis(20));
-                }
-                Err(e) => return Err(io(&path, "cannot create the lock")(e)),
+                let _ = f.set_len(0);
+                let _ = write!(f, "{}", std::process::id());
+                return Ok(Lock(path, f));
             }
+            if started.elapsed().as_secs() >= 30 {
+                let holder = std::fs::read_to_string(&path).unwrap_or_default();
+                return Err(refused(
+                    &parent.join(name),
+                    format!("another ked process ({}) has been replacing it for 30 s", holder.trim()),
+                    &format!("wait for it, or remove {} if no ked is running", path.display()),
+                ));
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
         }
     }
 }
 
 impl Drop for Lock {
     fn drop(&mut self) {
+        // Removed while still held, then unlocked as the file closes.
         let _ = std::fs::remove_file(&self.0);
     }
 }
@@ -357,6 +429,9 @@ pub struct AtomicDir {
     parent: PathBuf,
     name: String,
     temp: PathBuf,
+    /// The open partial directory with its `flock`: while this process lives, no other ked
+    /// takes it for a leftover (see [`clean_stale`]).
+    _held: std::fs::File,
     files: std::cell::RefCell<Vec<String>>,
     done: bool,
 }
@@ -367,13 +442,27 @@ impl AtomicDir {
         let (parent, name) = split(target)?;
         let temp = parent.join(format!(".{name}.partial-{}", std::process::id()));
         remove_path(&temp);
-        live().push(temp.clone());
-        std::fs::create_dir(&temp).map_err(io(&temp, "cannot create"))?;
+        // Created and locked under another name, then renamed: a partial directory is never
+        // seen unlocked by another ked's clean-up.
+        let creating = parent.join(format!(".{name}.creating-{}", std::process::id()));
+        remove_path(&creating);
+        let mut live = live();
+        live.push(creating.clone());
+        live.push(temp.clone());
+        std::fs::create_dir(&creating).map_err(io(&creating, "cannot create"))?;
+        let held = std::fs::File::open(&creating).map_err(io(&creating, "cannot open"))?;
+        if !try_lock(&held).map_err(io(&creating, "cannot lock"))? {
+            return Err(io(&creating, "cannot lock")(std::io::Error::from(std::io::ErrorKind::WouldBlock)));
+        }
+        std::fs::rename(&creating, &temp).map_err(io(&temp, "cannot create"))?;
+        live.retain(|p| p != &creating);
+        drop(live);
         Ok(AtomicDir {
             target: target.to_path_buf(),
             parent,
             name,
             temp,
+            _held: held,
             files: Default::default(),
             done: false,
         })
@@ -573,6 +662,46 @@ mod tests {
         assert!(check(&scenes, &[&scene]).unwrap_err().to_string().contains("holds the input"));
         std::fs::create_dir(base.join(".git")).unwrap();
         assert!(check(&base.join(".git/out"), &[]).unwrap_err().to_string().contains(".git"));
+        let _ = std::fs::remove_dir_all(&base);
+    }
+
+    /// Was: only the last component was checked, so `--out link/out` wrote through `link`.
+    #[test]
+    fn issue11_a_symbolic_link_anywhere_in_the_path_is_refused() {
+        let base = temp("linked-parent");
+        std::fs::create_dir(base.join("real")).unwrap();
+        std::os::unix::fs::symlink(base.join("real"), base.join("link")).unwrap();
+        for target in [base.join("link/out"), base.join("link/../link/out")] {
+            let e = check(&target, &[]).unwrap_err().to_string();
+            assert!(e.contains("goes through") && e.contains("symbolic link"), "{e}");
+        }
+        assert_eq!(std::fs::read_dir(base.join("real")).unwrap().count(), 0);
+        write(&base.join("real/out"), &[("a.csv", "1")]).unwrap();
+        let _ = std::fs::remove_dir_all(&base);
+    }
+
+    /// Was: a leftover was kept while a process of its PID lived, and PIDs are given anew (here
+    /// PID 1, always alive). Now a leftover counts as live only while a process holds its
+    /// `flock`, and one that is held is kept whatever its name says.
+    #[test]
+    fn issue11_a_reused_pid_does_not_keep_a_leftover_and_a_held_one_is_kept() {
+        let base = temp("reused-pid");
+        let target = base.join("out");
+        write(&target, &[("a.csv", "1")]).unwrap();
+        std::fs::create_dir(base.join(".out.partial-1")).unwrap();
+        std::fs::write(base.join(".out.partial-1/big.csv"), "x").unwrap();
+        std::fs::write(base.join(".out.lock"), "1").unwrap();
+        let held = base.join(".out.partial-4194999");
+        std::fs::create_dir(&held).unwrap();
+        let holder = std::fs::File::open(&held).unwrap();
+        assert!(try_lock(&holder).unwrap());
+        check(&target, &[]).unwrap();
+        let mut left: Vec<_> = std::fs::read_dir(&base).unwrap().map(|e| e.unwrap().file_name()).collect();
+        left.sort();
+        assert_eq!(left, [".out.partial-4194999", "out"], "{left:?}");
+        drop(holder);
+        check(&target, &[]).unwrap();
+        assert!(!held.exists());
         let _ = std::fs::remove_dir_all(&base);
     }
 

@@ -793,3 +793,46 @@ fn issue11_an_energy_growing_without_a_source_stops_the_transient() {
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 11: a run signalled while it writes its output (not only while it computes) leaves
+/// the earlier output byte-identical and no temporary. Deterministic without a test hook: the
+/// thesis scene at 9000 steps a revolution writes some 27 MB and spends seconds writing (the strain field, the DOFs of
+/// every step), and the signal is sent once its partial directory holds a written file.
+#[test]
+fn issue11_a_run_signalled_while_writing_leaves_the_earlier_output_intact() {
+    let dir = temp_dir("killed-writing");
+    std::fs::write(dir.join("scene.toml"), THESIS).unwrap();
+    let o = ked(&[os("run"), os("scene.toml"), os("--out"), os("out"), os("--quiet")], &dir);
+    assert!(o.status.success());
+    let before = snapshot(&dir);
+    std::fs::write(dir.join("big.toml"), edited("step_deg =", "step_deg = 0.04")).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ked"))
+        .args(["run", "big.toml", "--out", "out", "--quiet"])
+        .current_dir(&dir)
+        .spawn()
+        .unwrap();
+    let partial = dir.join(format!(".out.partial-{}", child.id()));
+    let started = std::time::Instant::now();
+    let caught = loop {
+        if std::fs::read_dir(&partial).is_ok_and(|mut d| d.next().is_some()) {
+            break true;
+        }
+        if started.elapsed().as_secs() > 300 || child.try_wait().unwrap().is_some() {
+            break false;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    };
+    assert!(caught, "the run was not seen writing");
+    assert!(Command::new("kill").args(["-s", "TERM", &child.id().to_string()]).status().unwrap().success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut after = snapshot(&dir);
+    after.retain(|(p, _)| !p.ends_with("big.toml"));
+    assert_eq!(after, before, "the earlier output changed or a temporary was left");
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.starts_with('.')), "{names:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
