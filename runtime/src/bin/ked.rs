@@ -31,7 +31,8 @@ const EXIT_CODES: &str = "Exit status:
   0    a complete, finite result
   1    generate --check: the generated kernels are stale
   2    bad input: the scene file or the arguments
-  3    the model cannot be built or turned (no assembly, a dead centre, a negative stiffness)
+  3    the model cannot be built or turned (no assembly, a dead centre, a negative stiffness,
+       a scale out of range: the lowest mode unresolved by the step, a round-off condition)
   4    no periodic steady state within run.max_revolutions
   5    the integration failed or diverged
   6    a file could not be read or written
