@@ -25,3 +25,82 @@ pub mod cubic;
 pub mod quintic;
 /// Kernels of the septic element: transverse continuity k = 3, axial linear, 10 DOFs.
 pub mod septic;
+/// What every element module has, for code generic over the element order: its
+/// constants, and [`evaluate`](Element::evaluate) of any block by name. The typed
+/// block functions (`quintic::mass_global`, …) stay the fast path.
+pub trait Element {
+    /// The module's name (`"quintic"`).
+    const NAME: &'static str;
+    /// Degrees of freedom of one element.
+    const DOFS: usize;
+    /// Transverse continuity k: w, w', …, w^(k) are nodal DOFs.
+    const CONTINUITY: u32;
+    /// Axial continuity: 0 for the linear axial field.
+    const AXIAL_CONTINUITY: u32;
+    /// The element's DOF names, in order.
+    const DOF_LABELS: &'static [&'static str];
+    /// The names of every block function.
+    const BLOCKS: &'static [&'static str];
+    /// The module's `evaluate`: the block called `block`, each input looked up by its
+    /// symbol name, written row-major into `out`; `(rows, cols)`, or `None` for an
+    /// unknown block or a too small `out`.
+    fn evaluate(
+        block: &str,
+        value: &dyn Fn(&str) -> f64,
+        out: &mut [f64],
+    ) -> Option<(usize, usize)>;
+}
+/// The cubic element ([`cubic`]) as an [`Element`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Cubic;
+impl Element for Cubic {
+    const NAME: &'static str = "cubic";
+    const DOFS: usize = cubic::DOFS;
+    const CONTINUITY: u32 = cubic::CONTINUITY;
+    const AXIAL_CONTINUITY: u32 = cubic::AXIAL_CONTINUITY;
+    const DOF_LABELS: &'static [&'static str] = &cubic::DOF_LABELS;
+    const BLOCKS: &'static [&'static str] = &cubic::BLOCKS;
+    fn evaluate(
+        block: &str,
+        value: &dyn Fn(&str) -> f64,
+        out: &mut [f64],
+    ) -> Option<(usize, usize)> {
+        cubic::evaluate(block, value, out)
+    }
+}
+/// The quintic element ([`quintic`]) as an [`Element`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Quintic;
+impl Element for Quintic {
+    const NAME: &'static str = "quintic";
+    const DOFS: usize = quintic::DOFS;
+    const CONTINUITY: u32 = quintic::CONTINUITY;
+    const AXIAL_CONTINUITY: u32 = quintic::AXIAL_CONTINUITY;
+    const DOF_LABELS: &'static [&'static str] = &quintic::DOF_LABELS;
+    const BLOCKS: &'static [&'static str] = &quintic::BLOCKS;
+    fn evaluate(
+        block: &str,
+        value: &dyn Fn(&str) -> f64,
+        out: &mut [f64],
+    ) -> Option<(usize, usize)> {
+        quintic::evaluate(block, value, out)
+    }
+}
+/// The septic element ([`septic`]) as an [`Element`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Septic;
+impl Element for Septic {
+    const NAME: &'static str = "septic";
+    const DOFS: usize = septic::DOFS;
+    const CONTINUITY: u32 = septic::CONTINUITY;
+    const AXIAL_CONTINUITY: u32 = septic::AXIAL_CONTINUITY;
+    const DOF_LABELS: &'static [&'static str] = &septic::DOF_LABELS;
+    const BLOCKS: &'static [&'static str] = &septic::BLOCKS;
+    fn evaluate(
+        block: &str,
+        value: &dyn Fn(&str) -> f64,
+        out: &mut [f64],
+    ) -> Option<(usize, usize)> {
+        septic::evaluate(block, value, out)
+    }
+}

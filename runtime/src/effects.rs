@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use crate::assembly::{Assembled, Terms};
 use crate::kinematics::{Drive, LinkState, Mechanism};
-use crate::outputs::strain_peaks;
+use crate::link_field::strain_peaks;
 use crate::scene::Scene;
 use crate::simulate::{check_stiffness, integrator, run, RunError, System};
 
@@ -146,17 +146,14 @@ pub fn assembly_cost(sys: &System, on: &Terms, off: &Terms, configs: usize, batc
 
 /// Peak |midspan bending strain| of every link over the steady revolution, microstrain; or why
 /// the run has none.
-pub fn peak_strains(scene: &Scene, terms: Option<Terms>) -> Result<Vec<f64>, String> {
-    let mut sys = System::new(scene).map_err(|e| e.to_string())?;
+pub fn peak_strains(scene: &Scene, terms: Option<Terms>) -> Result<Vec<f64>, RunError> {
+    let mut sys = System::new(scene)?;
     if let Some(t) = terms {
         sys.terms = t;
     }
-    check_stiffness(&mut sys, 72).map_err(|e| e.to_string())?;
+    check_stiffness(&mut sys, 72)?;
     let mut integ = integrator(&scene.integrator, crate::integrators::Dynamics::dofs(&sys));
-    let result = run(scene, &mut sys, integ.as_mut(), |_, _| {}).map_err(|e| match e {
-        RunError::NotSteady { revolutions, .. } => format!("no steady state in {revolutions} revolutions"),
-        e => e.to_string(),
-    })?;
+    let result = run(scene, &mut sys, integ.as_mut(), |_, _| {})?;
     Ok(strain_peaks(&sys, &result).into_iter().map(|(_, b, _)| b.0.abs().max(b.1.abs())).collect())
 }
 
@@ -167,7 +164,7 @@ pub struct Contribution {
     /// Whether the scene has it on (the row then switches it off; otherwise on).
     pub in_scene: bool,
     /// Peak |midspan bending strain| per link with the effect switched, microstrain, or why
-    /// there is none.
+    /// there is none (as the table shows it).
     pub peaks: Result<Vec<f64>, String>,
     /// The assembly time the effect adds (with it on minus with it off), seconds per assembly.
     pub cost: f64,
@@ -184,13 +181,13 @@ pub struct Study {
 }
 
 /// Switches each effect alone and reruns the scene to its steady state.
-pub fn contributions(scene: &Scene) -> Result<Study, String> {
-    let sys = System::new(scene).map_err(|e| e.to_string())?;
+pub fn contributions(scene: &Scene) -> Result<Study, RunError> {
+    let sys = System::new(scene)?;
     let base_terms = sys.terms;
     let damping = scene.effects.rayleigh();
     let baseline = peak_strains(scene, None)?;
     let (configs, batches) = (72, 301);
-    let time = |t: &Terms| assembly_time(&sys, t, configs, batches).map_err(|e| e.to_string());
+    let time = |t: &Terms| assembly_time(&sys, t, configs, batches);
     let baseline_assembly = time(&base_terms)?;
     let mut rows = Vec::new();
     for effect in Effect::ALL {
@@ -199,9 +196,12 @@ pub fn contributions(scene: &Scene) -> Result<Study, String> {
             continue; // a scene without damping has no damping to switch on
         }
         let switched = effect.set(&base_terms, !in_scene, damping);
-        let peaks = peak_strains(scene, Some(switched));
+        let peaks = peak_strains(scene, Some(switched)).map_err(|e| match e {
+            RunError::NotSteady { revolutions, .. } => format!("no steady state in {revolutions} revolutions"),
+            e => e.to_string(),
+        });
         let (on, off) = if in_scene { (base_terms, switched) } else { (switched, base_terms) };
-        let cost = assembly_cost(&sys, &on, &off, configs, batches).map_err(|e| e.to_string())?;
+        let cost = assembly_cost(&sys, &on, &off, configs, batches)?;
         rows.push(Contribution { effect, in_scene, peaks, cost });
     }
     Ok(Study {
@@ -272,8 +272,8 @@ pub struct BenchRow {
 
 /// Every effect on (gravity and geometric stiffness too; damping if the scene has it), then
 /// switched off one after another in a fixed order; the median assembly time of each set.
-pub fn bench(scene: &Scene, configs: usize, batches: usize) -> Result<Vec<BenchRow>, String> {
-    let sys = System::new(scene).map_err(|e| e.to_string())?;
+pub fn bench(scene: &Scene, configs: usize, batches: usize) -> Result<Vec<BenchRow>, RunError> {
+    let sys = System::new(scene)?;
     let damping = scene.effects.rayleigh();
     let mut terms = sys.terms;
     for e in Effect::ALL {
@@ -298,7 +298,7 @@ pub fn bench(scene: &Scene, configs: usize, batches: usize) -> Result<Vec<BenchR
             off.push(order[step - 1]);
         }
         let on = Effect::ALL.into_iter().filter(|e| e.is_on(&terms)).collect();
-        let seconds = assembly_time(&sys, &terms, configs, batches).map_err(|e| e.to_string())?;
+        let seconds = assembly_time(&sys, &terms, configs, batches)?;
         rows.push(BenchRow { off: off.clone(), on, seconds });
     }
     Ok(rows)

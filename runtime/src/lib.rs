@@ -1,12 +1,21 @@
 //! ked-runtime: kineto-elastodynamic simulation of planar mechanisms with flexible links.
 //!
-//! Rigid kinematics ► assembly ► constraints ► integrator ► outputs (see DESIGN.md).
+//! The modules are layers, each importing only those below it (`docs/architecture.md`, checked
+//! by `tests/layers.rs`): scene ► rigid kinematics and inverse dynamics ► elastic model ►
+//! run ► results ► outputs ► analyses. The entry points: [`scene::Scene::load`],
+//! [`simulate::System::new`] and [`simulate::run`], [`outputs::write_all`]; the analyses
+//! [`modes::modes`], [`effects::contributions`], [`study::study`], [`periodic`],
+//! [`transient::write_transient`]; their errors [`error::Error`] and those of each stage.
+//! Without default features (`cli`, the `ked` binary's clap, indicatif and `ked-codegen`)
+//! the library has none of the binary's dependencies.
 
 pub mod assembly;
 pub mod axial_force;
+pub mod buckling;
 pub mod checks;
 pub mod constraints;
 pub mod effects;
+pub mod error;
 pub mod integrators;
 pub mod inverse_dynamics;
 pub mod kinematics;
@@ -20,6 +29,7 @@ pub mod output_dir;
 pub mod outputs;
 pub mod periodic;
 pub mod plot;
+pub mod progress;
 pub mod report;
 pub mod rigid_fe;
 pub mod scene;

@@ -10,7 +10,7 @@
 
 use crate::assembly::{to_local, with_kernels, Kind, Model};
 use crate::kinematics::LinkState;
-use crate::simulate::{RunError, Sample, System};
+use crate::simulate::{RunError, RunResult, Sample, System};
 
 /// Points inside each element, besides its two nodes, at which a field is evaluated: five
 /// (six equal intervals), so that the midspan of every element, and so of every link, is a
@@ -225,4 +225,26 @@ pub fn largest_displacement(frames: &[Frame]) -> f64 {
         .flat_map(|f| f.links.iter().flatten())
         .map(|st| st.displacement[0].hypot(st.displacement[1]))
         .fold(0.0, f64::max)
+}
+
+/// Peak positive and negative value of a series.
+pub fn peaks(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values.fold((0.0f64, 0.0f64), |(hi, lo), v| (hi.max(v), lo.min(v)))
+}
+
+/// A link's name, its (peak positive, peak negative) bending and its axial microstrain.
+pub type StrainPeaks = (&'static str, (f64, f64), (f64, f64));
+
+/// Per link: (peak positive, peak negative) bending and axial microstrain.
+pub fn strain_peaks(sys: &System, result: &RunResult) -> Vec<StrainPeaks> {
+    sys.model
+        .links
+        .iter()
+        .enumerate()
+        .map(|(j, link)| {
+            let b = peaks(result.samples.iter().map(|s| s.strains[j].0 * 1e6));
+            let a = peaks(result.samples.iter().map(|s| s.strains[j].1 * 1e6));
+            (link.name, b, a)
+        })
+        .collect()
 }

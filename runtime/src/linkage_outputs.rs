@@ -10,9 +10,10 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use crate::error::Error;
 use crate::linkage_dynamics::{body_masses, drive_power, loads, Loads};
 use crate::linkage_kinematics::{Configuration, SingularityScan, Solver};
-use crate::outputs::AtomicDir;
+use crate::output_dir::AtomicDir;
 use crate::topology::{shorthand, Linkage};
 
 /// What a `ked kinematics` run found.
@@ -31,37 +32,37 @@ pub struct KinematicsSummary {
 }
 
 /// Reads a linkage from either scene format.
-pub fn load_linkage(path: &Path) -> Result<Linkage, String> {
+pub fn load_linkage(path: &Path) -> Result<Linkage, Error> {
     let file = path.display().to_string();
     // The scene loader's bounds (a regular file, at most its size limit) apply here too.
-    let text = crate::scene::read_text(path).map_err(|e| e.to_string())?;
+    let text = crate::scene::read_text(path)?;
     let shorthand_scene = text.parse::<toml::Table>().map(|t| t.contains_key("mechanism")).unwrap_or(false);
     if shorthand_scene {
-        let scene = crate::scene::Scene::parse(&text, &file).map_err(|e| e.to_string())?;
-        shorthand::expand(&scene).map_err(|e| format!("{file}: {e}"))
+        let scene = crate::scene::Scene::parse(&text, &file)?;
+        shorthand::expand(&scene).map_err(|e| Error::Input(format!("{file}: {e}")))
     } else {
-        crate::topology::scene::parse(&text, &file).map_err(|e| e.to_string())
+        crate::topology::scene::parse(&text, &file).map_err(|e| Error::Input(e.to_string()))
     }
 }
 
 /// Solves one turn in `steps` steps and writes `motion.csv`, `loads.csv` and `axial.csv` into
 /// `out` (replaced as a whole, only if everything succeeded).
-pub fn write_kinematics(path: &Path, out: &Path, steps: usize) -> Result<KinematicsSummary, String> {
+pub fn write_kinematics(path: &Path, out: &Path, steps: usize) -> Result<KinematicsSummary, Error> {
     let file = path.display().to_string();
     // Eight steps at least, for the power balance's five-point differences.
     if !(8..=1_000_000).contains(&steps) {
-        return Err(format!("--steps {steps}: must be 8 to 1000000"));
+        return Err(Error::Input(format!("--steps {steps}: must be 8 to 1000000")));
     }
     let linkage = load_linkage(path)?;
     let solver = Solver::new(&linkage);
-    let turn = solver.turn(steps).map_err(|e| format!("{file}: {e}"))?;
+    let turn = solver.turn(steps).map_err(|e| Error::Model(format!("{file}: {e}")))?;
     let scan = solver.scan(&turn);
     let masses = body_masses(&linkage);
     let all: Vec<Loads> = turn
         .iter()
         .map(|c| loads(&solver, &masses, c))
         .collect::<Result<_, _>>()
-        .map_err(|e| format!("{file}: {e}"))?;
+        .map_err(|e| Error::Model(format!("{file}: {e}")))?;
     let closure = turn.iter().map(|c| solver.closure(c)).fold(0.0, f64::max);
 
     let mut motion = String::from("t_s");
@@ -133,7 +134,7 @@ pub fn write_kinematics(path: &Path, out: &Path, steps: usize) -> Result<Kinemat
     for text in [&motion, &forces, &axial] {
         // The data lines only: a name in the header may contain "inf".
         if text.lines().skip(1).any(|l| l.contains("NaN") || l.contains("inf")) {
-            return Err(format!("{file}: a result is not finite; nothing written"));
+            return Err(Error::Model(format!("{file}: a result is not finite; nothing written")));
         }
     }
     let dir = AtomicDir::new(out)?;

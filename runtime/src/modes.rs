@@ -29,7 +29,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::assembly::{with_kernels, Kind, Model};
 use crate::integrators::{Dynamics, LinearSystem, State};
 use crate::kinematics::AnyDrive;
-use crate::outputs::AtomicDir;
+use crate::output_dir::AtomicDir;
 use crate::plot::{Figure, Panel, Scale, Series, Stroke};
 use crate::scene::Scene;
 use crate::simulate::{RunError, System};
@@ -488,12 +488,18 @@ pub fn shape_files(scene: &Scene, at_deg: &[f64], count: usize, vtk: bool) -> Re
 }
 
 /// Writes `modes.csv`, `shapes.csv`, `modes.svg` and `summary.md` into `dir`, atomically.
-pub fn write(dir: &std::path::Path, r: &ModesResult, scene_file: &str, scene: &Scene) -> Result<(), String> {
+pub fn write(dir: &std::path::Path, r: &ModesResult, scene_file: &str, scene: &Scene) -> Result<(), crate::output_dir::OutputError> {
     write_with(dir, r, scene_file, scene, &[])
 }
 
 /// [`write`] and the `extra` files (e.g. [`shape_files`]).
-pub fn write_with(dir: &std::path::Path, r: &ModesResult, scene_file: &str, scene: &Scene, extra: &[(String, Vec<u8>)]) -> Result<(), String> {
+pub fn write_with(
+    dir: &std::path::Path,
+    r: &ModesResult,
+    scene_file: &str,
+    scene: &Scene,
+    extra: &[(String, Vec<u8>)],
+) -> Result<(), crate::output_dir::OutputError> {
     let out = AtomicDir::new(dir)?;
     for (name, bytes) in extra {
         out.write(name, bytes)?;
@@ -502,7 +508,7 @@ pub fn write_with(dir: &std::path::Path, r: &ModesResult, scene_file: &str, scen
     out.write("shapes.csv", shapes_csv(r).as_bytes())?;
     out.write("modes.svg", modes_svg(r, &format!("Natural frequencies: {}", scene.title)).as_bytes())?;
     out.write("summary.md", summary_md(r, scene_file, scene).as_bytes())?;
-    Ok(out.commit()?)
+    out.commit()
 }
 
 #[cfg(test)]

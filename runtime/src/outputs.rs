@@ -8,13 +8,12 @@ use std::path::Path;
 
 use crate::simulate::{RunResult, System};
 
+/// The peak strains of a run (results, [`crate::link_field`]) and what the report says besides
+/// them ([`crate::report`]), here too where the outputs are written.
+pub use crate::link_field::{peaks, strain_peaks, StrainPeaks};
 /// The output directory: see [`crate::output_dir`] (manifest, refusal of foreign directories).
 pub use crate::output_dir::AtomicDir;
-
-/// Peak positive and negative value of a series.
-pub fn peaks(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    values.fold((0.0f64, 0.0f64), |(hi, lo), v| (hi.max(v), lo.min(v)))
-}
+pub use crate::report::RunInfo;
 
 /// `strains.csv`: long format, every sample of the steady revolution, microstrain.
 pub fn strains_csv(sys: &System, result: &RunResult) -> String {
@@ -79,32 +78,6 @@ fn round(v: f64, digits: i32) -> f64 {
     (v * f).round() / f
 }
 
-/// What a finished run reports besides its tables.
-pub struct RunInfo<'a> {
-    pub scene_file: &'a str,
-    pub scene: &'a crate::scene::Scene,
-    pub wall_seconds: f64,
-    pub integrator: &'a str,
-    pub warnings: Vec<String>,
-}
-
-/// A link's name, its (peak positive, peak negative) bending and its axial microstrain.
-pub type StrainPeaks = (&'static str, (f64, f64), (f64, f64));
-
-/// Per link: (peak positive, peak negative) bending and axial microstrain.
-pub fn strain_peaks(sys: &System, result: &RunResult) -> Vec<StrainPeaks> {
-    sys.model
-        .links
-        .iter()
-        .enumerate()
-        .map(|(j, link)| {
-            let b = peaks(result.samples.iter().map(|s| s.strains[j].0 * 1e6));
-            let a = peaks(result.samples.iter().map(|s| s.strains[j].1 * 1e6));
-            (link.name, b, a)
-        })
-        .collect()
-}
-
 /// `summary.json`.
 pub fn summary_json(sys: &System, result: &RunResult, info: &RunInfo) -> serde_json::Value {
     let peaks: serde_json::Map<String, serde_json::Value> = strain_peaks(sys, result)
@@ -119,7 +92,7 @@ pub fn summary_json(sys: &System, result: &RunResult, info: &RunInfo) -> serde_j
             )
         })
         .collect();
-    let buckling = crate::axial_force::buckling(sys, result).unwrap_or_default();
+    let buckling = crate::buckling::buckling(sys, result).unwrap_or_default();
     let mut summary = serde_json::json!({
         "scene_file": info.scene_file,
         "title": info.scene.title,
@@ -167,21 +140,21 @@ pub struct Visuals {
 }
 
 /// Writes every output of a run into `dir`, atomically, with the default [`Visuals`].
-pub fn write_all(dir: &Path, sys: &System, result: &RunResult, info: &RunInfo) -> Result<(), String> {
+pub fn write_all(dir: &Path, sys: &System, result: &RunResult, info: &RunInfo) -> Result<(), crate::error::Error> {
     write_all_with(dir, sys, result, info, Visuals::default())
 }
 
 /// Writes every output of a run into `dir`, atomically.
-pub fn write_all_with(dir: &Path, sys: &System, result: &RunResult, info: &RunInfo, visuals: Visuals) -> Result<(), String> {
+pub fn write_all_with(dir: &Path, sys: &System, result: &RunResult, info: &RunInfo, visuals: Visuals) -> Result<(), crate::error::Error> {
     use crate::link_field::{frames, link_peaks, strain_field_csv, INTERIOR_STATIONS};
     if let Some(m) = visuals.magnify {
         if !(m.is_finite() && m > 0.0) {
-            return Err(format!("--magnify: {m} is not a positive finite factor"));
+            return Err(crate::error::Error::Input(format!("--magnify: {m} is not a positive finite factor")));
         }
     }
     let out = AtomicDir::new(dir)?;
     let samples = sorted(result);
-    let field = frames(sys, samples.iter().copied(), INTERIOR_STATIONS).map_err(|e| e.to_string())?;
+    let field = frames(sys, samples.iter().copied(), INTERIOR_STATIONS)?;
     let peaks = link_peaks(&sys.model, &field);
     out.write("strains.csv", strains_csv(sys, result).as_bytes())?;
     out.write("strain_field.csv", strain_field_csv(&sys.model, &field).as_bytes())?;
@@ -217,7 +190,7 @@ pub fn write_all_with(dir: &Path, sys: &System, result: &RunResult, info: &RunIn
             out.write(&name, text.as_bytes())?;
         }
     }
-    if let Some(csv) = forces_csv(sys, info.scene)? {
+    if let Some(csv) = forces_csv(sys, info.scene).map_err(crate::error::Error::Model)? {
         out.write("forces.csv", &csv)?;
     }
     let mut summary = summary_json(sys, result, info);
@@ -229,7 +202,7 @@ pub fn write_all_with(dir: &Path, sys: &System, result: &RunResult, info: &RunIn
     if visuals.vtk {
         summary["vtk_steps"] = serde_json::json!(crate::mechanism_svg::frame_indices(field.len(), VTK_MAX_STEPS).len());
     }
-    let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+    let text = serde_json::to_string_pretty(&summary).expect("a JSON value with string keys serialises");
     out.write("summary.json", text.as_bytes())?;
     out.write("report.md", crate::report::report_md_with(sys, result, info, Some(&peaks)).as_bytes())?;
     Ok(out.commit()?)

@@ -801,7 +801,7 @@ pub fn parse_rpm_range(text: &str) -> Result<Vec<f64>, String> {
 }
 
 /// The stability map over `rpms`, in parallel (`threads`, default one per core).
-pub fn stability(scene: &Scene, rpms: &[f64], threads: Option<usize>, progress: &indicatif::ProgressBar) -> Result<Vec<StabilityRow>, String> {
+pub fn stability(scene: &Scene, rpms: &[f64], threads: Option<usize>, progress: &dyn crate::progress::Progress) -> Result<Vec<StabilityRow>, String> {
     use rayon::prelude::*;
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(t) = threads {

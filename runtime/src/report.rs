@@ -5,11 +5,20 @@ use std::fmt::Write as _;
 
 use crate::assembly::with_kernels;
 use crate::assembly::Kind;
-use crate::outputs::{strain_peaks, RunInfo};
+use crate::link_field::strain_peaks;
 use crate::simulate::{RunResult, System};
 
 /// The thesis' printed result tables (as printed; see the file's header).
 pub const THESIS_TABLES: &str = include_str!("../data/hossne-tables.toml");
+
+/// What a finished run reports besides its tables.
+pub struct RunInfo<'a> {
+    pub scene_file: &'a str,
+    pub scene: &'a crate::scene::Scene,
+    pub wall_seconds: f64,
+    pub integrator: &'a str,
+    pub warnings: Vec<String>,
+}
 
 /// 5-point Gauss–Legendre rule on [−1, 1] (exact to degree 9).
 const GAUSS5: [(f64, f64); 5] = [
@@ -179,7 +188,7 @@ pub fn report_md_with(sys: &System, result: &RunResult, info: &RunInfo, along: O
 /// The peak compressive axial force of each link (rigid-body inverse dynamics) beside its
 /// Euler load: the geometric stiffness matters as this ratio approaches 1.
 fn buckling_section(md: &mut String, sys: &System, result: &RunResult) {
-    let Ok(rows) = crate::axial_force::buckling(sys, result) else { return };
+    let Ok(rows) = crate::buckling::buckling(sys, result) else { return };
     let _ = writeln!(md, "\n## Axial compression against the Euler load\n");
     let _ = writeln!(
         md,
@@ -201,7 +210,7 @@ fn buckling_section(md: &mut String, sys: &System, result: &RunResult) {
     }
 }
 
-fn experiment_section(md: &mut String, t: &toml::Table, peaks: &[crate::outputs::StrainPeaks], rpm: f64) {
+fn experiment_section(md: &mut String, t: &toml::Table, peaks: &[crate::link_field::StrainPeaks], rpm: f64) {
     let Some(rows) = table(t, "table_1") else { return };
     let row = rows
         .iter()

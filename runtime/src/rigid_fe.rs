@@ -449,17 +449,18 @@ pub fn output_files(turn: &[TurnSample]) -> Result<Vec<(String, Vec<u8>)>, Strin
 /// `ked forces`: the scene's four-bar through one turn at its drive speed, with N elements per
 /// link, written atomically into `out` (a temporary directory renamed at the end; on any error
 /// nothing is left). Returns the peak |torque|, N·m.
-pub fn write_forces(scene: &crate::scene::Scene, elements_per_link: usize, step_deg: f64, out: &std::path::Path) -> Result<f64, String> {
+pub fn write_forces(scene: &crate::scene::Scene, elements_per_link: usize, step_deg: f64, out: &std::path::Path) -> Result<f64, crate::error::Error> {
+    use crate::error::Error;
     if !(step_deg.is_finite() && step_deg > 0.0 && step_deg <= 360.0) {
-        return Err(format!("--step-deg {step_deg}: must be in (0, 360]"));
+        return Err(Error::Input(format!("--step-deg {step_deg}: must be in (0, 360]")));
     }
     if elements_per_link == 0 || elements_per_link > MAX_ELEMENTS_PER_LINK {
-        return Err(RigidFeError::ElementCount(elements_per_link).to_string());
+        return Err(Error::Input(RigidFeError::ElementCount(elements_per_link).to_string()));
     }
-    let (fourbar, model) = model_of_scene(scene, elements_per_link)?;
-    let turn = revolution(&fourbar, &model, scene.drive.speed.0, step_deg).map_err(|e| e.to_string())?;
-    let files = output_files(&turn)?;
-    let dir = crate::outputs::AtomicDir::new(out)?;
+    let (fourbar, model) = model_of_scene(scene, elements_per_link).map_err(Error::Model)?;
+    let turn = revolution(&fourbar, &model, scene.drive.speed.0, step_deg).map_err(|e| Error::Model(e.to_string()))?;
+    let files = output_files(&turn).map_err(Error::Model)?;
+    let dir = crate::output_dir::AtomicDir::new(out)?;
     for (name, bytes) in &files {
         dir.write(name, bytes)?;
     }

@@ -34,9 +34,10 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use crate::assembly::Kind;
+use crate::error::Error;
 use crate::integrators::{Dynamics, GeneralizedAlpha, Integrator, IntegratorError, Newmark, RungeKutta, RungeKuttaOptions, State, StepStats, VERNER_65};
 use crate::modes::{Analyser, Variant};
-use crate::outputs::AtomicDir;
+use crate::output_dir::AtomicDir;
 use crate::plot::{Figure, Panel, Scale, Series, Stroke};
 use crate::scene::{Axial, Scene};
 use crate::simulate::{run, System};
@@ -426,24 +427,24 @@ enum Job {
 }
 
 /// Runs the study of `base` with `plan` on `threads` threads (None: one per core).
-pub fn study(base: &Scene, plan: Plan, threads: Option<usize>, progress: &indicatif::ProgressBar) -> Result<Study, String> {
+pub fn study(base: &Scene, plan: Plan, threads: Option<usize>, progress: &dyn crate::progress::Progress) -> Result<Study, Error> {
     let started = Instant::now();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| Error::Model(format!("cannot start the worker threads: {e}")))?;
     let threads = pool.current_num_threads();
     let step_ref = plan.reference_step_deg;
     let per_rev = |deg: f64| (360.0 / deg).round() as usize;
     for m in &plan.methods {
         let (n, nr) = (per_rev(m.output_deg()), per_rev(step_ref));
         if (360.0 / m.output_deg() - n as f64).abs() > 1e-9 || nr % n != 0 || nr / n < 2 {
-            return Err(format!(
+            return Err(Error::Input(format!(
                 "{}: {}° must divide 360° and be a multiple (at least 2) of the reference step {step_ref}°",
                 m.name(),
                 m.output_deg()
-            ));
+            )));
         }
     }
     let discs = plan.discretisations();
@@ -514,12 +515,12 @@ pub fn study(base: &Scene, plan: Plan, threads: Option<usize>, progress: &indica
         let (i, _) = jobs.iter().enumerate().find(|(_, j)| pred(j)).expect("job planned");
         results.iter().find(|(k, _)| *k == i).expect("job ran").1.clone()
     };
-    let probe = System::new(base).map_err(|e| e.to_string())?;
+    let probe = System::new(base)?;
     let link_names: Vec<&'static str> = probe.model.links.iter().map(|l| l.name).collect();
     let flexible_links: Vec<usize> = (0..link_names.len()).filter(|&j| !probe.model.links[j].rigid).collect();
     for r in &refs {
         let run = find(&|j| matches!(j, Job::Reference(d) if d == r))
-            .map_err(|e| format!("reference {}: {e}", r.name()))?
+            .map_err(|e| Error::Model(format!("reference {}: {e}", r.name())))?
             .remove(0);
         let space_d = Discretisation {
             elements: (r.elements / 2).max(1),
@@ -531,8 +532,8 @@ pub fn study(base: &Scene, plan: Plan, threads: Option<usize>, progress: &indica
             // Twice the step: its samples are every other reference sample.
             Ok((2.0 * step_ref, max(&strain_errors(&v[0], &run, &flexible_links)?)))
         });
-        let frequencies = freq_of(r)?;
-        let frequency_check = frequency_error(&freq_of(&space_d)?, &frequencies);
+        let frequencies = freq_of(r).map_err(Error::Model)?;
+        let frequency_check = frequency_error(&freq_of(&space_d).map_err(Error::Model)?, &frequencies);
         references.push(Reference {
             discretisation: *r,
             step_deg: step_ref,
@@ -871,14 +872,15 @@ impl Study {
     }
 
     /// Writes `study.csv`, `study.md`, `study.svg` and `study.json` into `dir`, atomically.
-    pub fn write(&self, dir: &std::path::Path, scene_file: &str, scene: &Scene) -> Result<(), String> {
+    pub fn write(&self, dir: &std::path::Path, scene_file: &str, scene: &Scene) -> Result<(), crate::output_dir::OutputError> {
         let out = AtomicDir::new(dir)?;
         out.write("study.csv", self.csv().as_bytes())?;
         out.write("study.md", self.markdown(scene_file, scene).as_bytes())?;
         out.write("study.svg", self.svg(&format!("Accuracy against cost: {}", scene.title)).as_bytes())?;
-        let json = serde_json::to_string_pretty(&self.json(scene_file, scene)).map_err(|e| e.to_string())?;
+        // A JSON value with string keys always serialises.
+        let json = serde_json::to_string_pretty(&self.json(scene_file, scene)).expect("a JSON value serialises");
         out.write("study.json", json.as_bytes())?;
-        Ok(out.commit()?)
+        out.commit()
     }
 }
 
@@ -993,7 +995,7 @@ mod tests {
     #[test]
     fn tiny_study_measures_and_keeps_failures() {
         let plan = tiny_plan(vec![Method::Newmark { step_deg: 0.96 }, Method::RungeKutta { rtol: 1e-6 }]);
-        let study = study(&thesis_scene(), plan, Some(2), &indicatif::ProgressBar::hidden()).unwrap();
+        let study = study(&thesis_scene(), plan, Some(2), &()).unwrap();
         assert_eq!(study.points.len(), 2);
         let o = study.points[0].outcome.as_ref().unwrap();
         assert_eq!(o.steps, 375 * o.revolutions);
@@ -1014,8 +1016,9 @@ mod tests {
     #[test]
     fn steps_must_fall_on_reference_samples() {
         let plan = tiny_plan(vec![Method::Newmark { step_deg: 0.7 }]);
-        let err = study(&thesis_scene(), plan, Some(1), &indicatif::ProgressBar::hidden()).err().unwrap();
-        assert!(err.contains("must divide 360"), "{err}");
+        let err = study(&thesis_scene(), plan, Some(1), &()).err().unwrap();
+        assert!(matches!(err, Error::Input(_)), "{err}");
+        assert!(err.to_string().contains("must divide 360"), "{err}");
     }
 
     /// A setting's scene takes the swept discretisation everywhere and the study's steady

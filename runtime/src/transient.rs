@@ -204,7 +204,7 @@ pub fn write_transient(scene: &crate::scene::Scene, duration: f64, out: &std::pa
             ],
         )
     };
-    let dir = crate::outputs::AtomicDir::new(out)?;
+    let dir = crate::output_dir::AtomicDir::new(out)?;
     dir.write("transient.csv", csv.as_bytes())?;
     dir.write("tip.svg", figure.to_svg().as_bytes())?;
     dir.commit()?;

@@ -128,6 +128,21 @@ impl From<ked_runtime::output_dir::OutputError> for Failure {
     }
 }
 
+impl From<ked_runtime::error::Error> for Failure {
+    fn from(e: ked_runtime::error::Error) -> Failure {
+        use ked_runtime::error::Error;
+        match e {
+            Error::Scene(s) => s.into(),
+            Error::Run(r) => r.into(),
+            Error::Output(o) => o.into(),
+            Error::Input(m) => input(m),
+            Error::Model(m) => model_failure(m),
+            // A kind added later: a model failure until the binary knows better.
+            e => model_failure(e),
+        }
+    }
+}
+
 impl From<ked_runtime::transient::TransientError> for Failure {
     fn from(e: ked_runtime::transient::TransientError) -> Failure {
         use ked_runtime::transient::TransientError;
@@ -638,7 +653,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
                 template,
                 chart_dir,
             };
-            let report = ked_runtime::synthesis::cli::run(&args).map_err(input)?;
+            let report = ked_runtime::synthesis::cli::run(&args)?;
             print!("{report}");
             Ok(ExitCode::SUCCESS)
         }
@@ -673,7 +688,7 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
                     .is_ok_and(|(fb, model)| ked_runtime::rigid_fe::revolution(&fb, &model, scene.drive.speed.0, 120.0).is_ok())
             })?;
             ked_runtime::output_dir::check(&out, &[&path])?;
-            let peak = ked_runtime::rigid_fe::write_forces(&scene, elements_per_link, step_deg, &out).map_err(|e| model_failure(e).in_file(&file))?;
+            let peak = ked_runtime::rigid_fe::write_forces(&scene, elements_per_link, step_deg, &out).map_err(|e| Failure::from(e).in_file(&file))?;
             println!(
                 "{file}: {elements_per_link} rigid element(s) per link, peak input torque {peak:.4} N·m; results in {}",
                 out.display()
@@ -686,9 +701,9 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
             if !(8..=1_000_000).contains(&steps) {
                 return Err(input(format!("--steps {steps}: must be 8 to 1000000")));
             }
-            ked_runtime::linkage_outputs::load_linkage(&scene).map_err(input)?;
+            ked_runtime::linkage_outputs::load_linkage(&scene)?;
             ked_runtime::output_dir::check(&out, &[&scene])?;
-            let s = ked_runtime::linkage_outputs::write_kinematics(&scene, &out, steps).map_err(model_failure)?;
+            let s = ked_runtime::linkage_outputs::write_kinematics(&scene, &out, steps)?;
             println!(
                 "{}: {} steps; loop closure within {:.1e} m; smallest singular value of the Jacobian {:.4} at {:.2}° (loop through {}); power balance within {:.1e} of the peak drive power",
                 scene.display(),
@@ -763,7 +778,7 @@ fn check_step(name: &str, step_deg: f64, probe: impl FnOnce() -> bool) -> Result
 fn effects(path: &std::path::Path) -> Result<ExitCode, Failure> {
     let file = path.display().to_string();
     let scene = ked_runtime::scene::Scene::load(path)?;
-    let study = ked_runtime::effects::contributions(&scene).map_err(|e| model_failure(e).in_file(&file))?;
+    let study = ked_runtime::effects::contributions(&scene).map_err(|e| Failure::from(e).in_file(&file))?;
     let title = if scene.title.is_empty() { file.clone() } else { scene.title.clone() };
     print!("{}", ked_runtime::effects::contributions_markdown(&title, &study));
     Ok(ExitCode::SUCCESS)
@@ -778,7 +793,7 @@ fn bench_effects(path: &std::path::Path, batches: usize) -> Result<ExitCode, Fai
             "--batches {batches}: must be 1 to {MAX_BATCHES} ({batches} batches would take {time}; memory grows with them too)"
         )));
     }
-    let rows = ked_runtime::effects::bench(&scene, 72, batches).map_err(|e| model_failure(e).in_file(&file))?;
+    let rows = ked_runtime::effects::bench(&scene, 72, batches).map_err(|e| Failure::from(e).in_file(&file))?;
     println!("Median time of one assembly over 72 configurations of a revolution, {batches} passes: `{file}`\n");
     println!("| switched off | effects on | median µs/assembly |\n|---|---|---|");
     for r in rows {
@@ -1071,7 +1086,7 @@ fn run_scene(
         integrator: &name,
         warnings: warnings.clone(),
     };
-    ked_runtime::outputs::write_all_with(out, &sys, &result, &info, visuals).map_err(io_failure)?;
+    ked_runtime::outputs::write_all_with(out, &sys, &result, &info, visuals)?;
     for w in &warnings {
         eprintln!("ked: warning: {w}");
     }
@@ -1124,6 +1139,18 @@ fn periodic_run(
     }
 }
 
+/// The library's progress reports drawn as an `indicatif` bar.
+struct Bar<'a>(&'a indicatif::ProgressBar);
+
+impl ked_runtime::progress::Progress for Bar<'_> {
+    fn set_length(&self, jobs: u64) {
+        self.0.set_length(jobs);
+    }
+    fn inc(&self, jobs: u64) {
+        self.0.inc(jobs);
+    }
+}
+
 fn stability(path: &std::path::Path, rpm: &str, out: &std::path::Path, threads: Option<usize>) -> Result<ExitCode, Failure> {
     let file = path.display().to_string();
     let scene = ked_runtime::scene::Scene::load(path)?;
@@ -1131,7 +1158,7 @@ fn stability(path: &std::path::Path, rpm: &str, out: &std::path::Path, threads: 
     ked_runtime::output_dir::check(out, &[path])?;
     let bar = indicatif::ProgressBar::new(rpms.len() as u64);
     bar.set_style(indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} speeds").unwrap());
-    let rows = ked_runtime::periodic::stability(&scene, &rpms, threads, &bar).map_err(|e| model_failure(e).in_file(&file))?;
+    let rows = ked_runtime::periodic::stability(&scene, &rpms, threads, &Bar(&bar)).map_err(|e| model_failure(e).in_file(&file))?;
     bar.finish_and_clear();
     let title = if scene.title.is_empty() { file.clone() } else { scene.title.clone() };
     ked_runtime::periodic::write_stability(out, &rows, &title).map_err(io_failure)?;
@@ -1169,7 +1196,7 @@ fn modes(path: &std::path::Path, out: &std::path::Path, step_deg: f64, count: us
     ked_runtime::output_dir::check(out, &[path])?;
     let result = ked_runtime::modes::modes(&scene, step_deg, count).map_err(|e| model_failure(e).in_file(&file))?;
     let files = ked_runtime::modes::shape_files(&scene, at, shape_count, vtk).map_err(|e| model_failure(e).in_file(&file))?;
-    ked_runtime::modes::write_with(out, &result, &file, &scene, &files).map_err(io_failure)?;
+    ked_runtime::modes::write_with(out, &result, &file, &scene, &files)?;
     print!("{}", ked_runtime::modes::summary_md(&result, &file, &scene));
     println!("\nresults in {}", out.display());
     Ok(ExitCode::SUCCESS)
@@ -1205,9 +1232,9 @@ fn study(
     }
     let bar = indicatif::ProgressBar::new(0);
     bar.set_style(indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} runs").unwrap());
-    let result = ked_runtime::study::study(&scene, plan, threads, &bar).map_err(|e| model_failure(e).in_file(&file))?;
+    let result = ked_runtime::study::study(&scene, plan, threads, &Bar(&bar)).map_err(|e| Failure::from(e).in_file(&file))?;
     bar.finish_and_clear();
-    result.write(out, &file, &scene).map_err(io_failure)?;
+    result.write(out, &file, &scene)?;
     print!("{}", result.markdown(&file, &scene));
     println!();
     for t in TARGETS {

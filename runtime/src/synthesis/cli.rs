@@ -4,6 +4,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use super::{chart, scene_file, synthesise, Case, Request, SynthesisError, TransmissionBounds};
+use crate::error::Error;
 use crate::scene::{parse_quantity, Scene};
 
 /// The arguments of `ked synth`, as given (angles in degrees).
@@ -35,20 +36,23 @@ pub struct SynthArgs {
     pub chart_dir: Option<PathBuf>,
 }
 
-fn degrees(name: &str, v: Option<f64>) -> Result<f64, String> {
-    let v = v.ok_or_else(|| format!("--{name} is required for this case"))?;
+fn degrees(name: &str, v: Option<f64>) -> Result<f64, Error> {
+    let v = v.ok_or_else(|| Error::Input(format!("--{name} is required for this case")))?;
     if !v.is_finite() {
-        return Err(format!("--{name} {v}: not a finite number of degrees"));
+        return Err(Error::Input(format!("--{name} {v}: not a finite number of degrees")));
     }
     Ok(v.to_radians())
 }
 
-fn bounds(text: &str) -> Result<TransmissionBounds, String> {
+fn bounds(text: &str) -> Result<TransmissionBounds, Error> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     let [lo, hi] = parts[..] else {
-        return Err(format!("--mu-bounds '{text}': expected MIN,MAX in degrees"));
+        return Err(Error::Input(format!("--mu-bounds '{text}': expected MIN,MAX in degrees")));
     };
-    let parse = |s: &str| s.parse::<f64>().map_err(|_| format!("--mu-bounds '{text}': '{s}' is not a number"));
+    let parse = |s: &str| {
+        s.parse::<f64>()
+            .map_err(|_| Error::Input(format!("--mu-bounds '{text}': '{s}' is not a number")))
+    };
     Ok(TransmissionBounds {
         min: parse(lo)?.to_radians(),
         max: parse(hi)?.to_radians(),
@@ -69,8 +73,8 @@ fn length_unit(text: &str) -> (String, f64) {
 }
 
 /// Runs `ked synth`; returns the report to print.
-pub fn run(args: &SynthArgs) -> Result<String, String> {
-    let ground = crate::units::parse(&args.ground, &crate::units::LENGTH).map_err(|e| format!("--ground: {e}"))?;
+pub fn run(args: &SynthArgs) -> Result<String, Error> {
+    let ground = crate::units::parse(&args.ground, &crate::units::LENGTH).map_err(|e| Error::Input(format!("--ground: {e}")))?;
     let bounds = bounds(&args.mu_bounds)?;
     if let Some(dir) = &args.chart_dir {
         return charts(args, bounds, dir);
@@ -86,8 +90,8 @@ pub fn run(args: &SynthArgs) -> Result<String, String> {
             theta1: degrees("theta1", args.theta1)?,
             theta3: degrees("theta3", args.theta3)?,
         },
-        Some(n) => return Err(format!("--case {n}: the thesis has Case Studies 1 and 2")),
-        None => return Err("--case 1 or --case 2 is required (or --chart-dir for the design charts)".into()),
+        Some(n) => return Err(Error::Input(format!("--case {n}: the thesis has Case Studies 1 and 2"))),
+        None => return Err(Error::Input("--case 1 or --case 2 is required (or --chart-dir for the design charts)".into())),
     };
     let request = Request {
         case,
@@ -95,7 +99,8 @@ pub fn run(args: &SynthArgs) -> Result<String, String> {
         bounds,
         optimise: args.optimise,
     };
-    let synthesis = synthesise(&request, &[]).map_err(|e: SynthesisError| e.to_string())?;
+    // A request without a design is the request's fault (exit 2), as the message explains.
+    let synthesis = synthesise(&request, &[]).map_err(|e: SynthesisError| Error::Input(e.to_string()))?;
     let (unit, factor) = length_unit(&args.ground);
     let mut out = String::new();
     for (i, d) in synthesis.designs.iter().enumerate() {
@@ -142,12 +147,12 @@ pub fn run(args: &SynthArgs) -> Result<String, String> {
     }
     if let Some(path) = &args.scene_out {
         let template = match &args.template {
-            Some(t) => Scene::load(t).map_err(|e| e.to_string())?,
-            None => Scene::parse(scene_file::THESIS_TEMPLATE, "runtime/scenes/hossne-fourbar.toml").map_err(|e| e.to_string())?,
+            Some(t) => Scene::load(t)?,
+            None => Scene::parse(scene_file::THESIS_TEMPLATE, "runtime/scenes/hossne-fourbar.toml")?,
         };
-        let text = scene_file::scene_text(&synthesis.designs[0], &request, &template)?;
-        // Check what we write before writing it.
-        Scene::parse(&text, &path.display().to_string()).map_err(|e| e.to_string())?;
+        let text = scene_file::scene_text(&synthesis.designs[0], &request, &template).map_err(Error::Model)?;
+        // Check what we write before writing it: a failure is ked's, not the request's.
+        Scene::parse(&text, &path.display().to_string()).map_err(|e| Error::Model(e.to_string()))?;
         // Never over a file ked did not write, nor the template, nor through a link.
         let inputs: Vec<&std::path::Path> = args.template.iter().map(|t| t.as_path()).collect();
         crate::output_dir::write_file(path, text.as_bytes(), &inputs)?;
@@ -156,12 +161,12 @@ pub fn run(args: &SynthArgs) -> Result<String, String> {
     Ok(out)
 }
 
-fn charts(args: &SynthArgs, bounds: TransmissionBounds, dir: &std::path::Path) -> Result<String, String> {
+fn charts(args: &SynthArgs, bounds: TransmissionBounds, dir: &std::path::Path) -> Result<String, Error> {
     let phi4 = args.phi4.unwrap_or(15.0);
     let theta1 = args.theta1.unwrap_or(45.0);
     for (name, v) in [("phi4", phi4), ("theta1", theta1)] {
         if !(v.is_finite() && v > 0.0 && v < 180.0) {
-            return Err(format!("--{name} {v}: must be between 0 and 180 degrees"));
+            return Err(Error::Input(format!("--{name} {v}: must be between 0 and 180 degrees")));
         }
     }
     let b = |v: &[f64]| v.iter().map(|x| x.to_radians()).collect::<Vec<_>>();
@@ -169,7 +174,7 @@ fn charts(args: &SynthArgs, bounds: TransmissionBounds, dir: &std::path::Path) -
     let theta3s: Vec<f64> = [10.0, 20.0, 30.0, 40.0, 50.0].iter().map(|d| theta1 + d).filter(|t| *t < 180.0).collect();
     let fig3 = chart::case_two_chart(theta1.to_radians(), &b(&theta3s), bounds);
     crate::output_dir::check(dir, &[])?;
-    let out = crate::outputs::AtomicDir::new(dir)?;
+    let out = crate::output_dir::AtomicDir::new(dir)?;
     out.write("fig2.svg", fig2.figure.to_svg().as_bytes())?;
     out.write("fig2.csv", fig2.csv().as_bytes())?;
     out.write("fig3.svg", fig3.figure.to_svg().as_bytes())?;
@@ -246,7 +251,7 @@ mod tests {
             (SynthArgs { case: Some(2), ..args() }, "--theta1"),
         ];
         for (a, want) in cases {
-            let e = run(&a).unwrap_err();
+            let e = run(&a).unwrap_err().to_string();
             assert!(e.contains(want), "'{want}' not in '{e}'");
         }
     }

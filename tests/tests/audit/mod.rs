@@ -145,8 +145,7 @@ impl Kind {
 }
 
 /// One entry of `tests/thesis/errata.toml`.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug)]
 pub struct Erratum {
     pub equation: String,
     /// Only where two transcriptions share an equation (App. D's [K1] and [K2]).
@@ -164,19 +163,31 @@ pub struct Erratum {
     pub note: String,
 }
 
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ErrataFile {
-    erratum: Vec<Erratum>,
-}
-
+/// The entries of `errata.toml`, read through the library (`ked audit` prints the same), so
+/// that the file has one parser.
 pub fn errata() -> &'static [Erratum] {
     static ERRATA: OnceLock<Vec<Erratum>> = OnceLock::new();
     ERRATA.get_or_init(|| {
-        let path = thesis_dir().join("errata.toml");
-        let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        let file: ErrataFile = toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        file.erratum
+        let all = ked_runtime::thesis_errata::all().unwrap_or_else(|e| panic!("{e}"));
+        all.into_iter()
+            .filter(|(file, _)| *file == "errata.toml")
+            .map(|(_, e)| Erratum {
+                kind: match e.kind.as_str() {
+                    "ocr" => Kind::Ocr,
+                    "typo" => Kind::Typo,
+                    // `thesis_errata::all` refuses any other kind.
+                    _ => Kind::Error,
+                },
+                equation: e.equation,
+                object: e.object,
+                entry: e.entry,
+                printed: e.printed,
+                derived: e.correct,
+                consequential: e.consequential,
+                repeats: e.repeats,
+                note: e.note,
+            })
+            .collect()
     })
 }
 

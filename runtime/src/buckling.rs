@@ -1,0 +1,58 @@
+//! Results of a run: the peak compression of every link over the steady revolution against
+//! its Euler load, from the same rigid-body axial force as the geometric stiffness
+//! ([`crate::axial_force`]).
+
+use crate::axial_force::{axial_forces, link_masses, minimum};
+use crate::simulate::{RunResult, System};
+
+/// The peak compression of one link over a run, against its Euler load.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Buckling {
+    pub link: &'static str,
+    /// The largest compressive axial force over the samples (0 if the link is never in
+    /// compression), N.
+    pub peak_compression_n: f64,
+    /// Where along the link and at which crank angle it occurs.
+    pub at_m: f64,
+    pub crank_deg: f64,
+    /// π²EI/L², the Euler load of the link pinned at both ends, N.
+    pub euler_load_n: f64,
+    /// peak_compression / euler_load: how close the rigid-body loads come to buckling the link.
+    pub ratio: f64,
+}
+
+/// The peak compression of every link over the samples of a run, from the rigid-body
+/// inverse dynamics (the same axial force the geometric stiffness uses, whether or not the
+/// scene switches that on), with gravity and lumped masses as the scene's effects say.
+pub fn buckling(sys: &System, result: &RunResult) -> Result<Vec<Buckling>, String> {
+    let model = &sys.model;
+    let masses = link_masses(model, sys.terms.lumped_masses);
+    let g = sys.terms.gravity.unwrap_or([0.0, 0.0]);
+    let mut out: Vec<Buckling> = model
+        .links
+        .iter()
+        .map(|l| Buckling {
+            link: l.name,
+            peak_compression_n: 0.0,
+            at_m: 0.0,
+            crank_deg: 0.0,
+            euler_load_n: std::f64::consts::PI.powi(2) * l.ei / (l.length * l.length),
+            ratio: 0.0,
+        })
+        .collect();
+    for s in &result.samples {
+        let (_, states) = sys.states(s.time).map_err(|e| e.to_string())?;
+        for (j, p) in axial_forces(model, &states, &masses, g)?.iter().enumerate() {
+            let (min, xi) = minimum(p, model.links[j].length);
+            if -min > out[j].peak_compression_n {
+                out[j].peak_compression_n = -min;
+                out[j].at_m = xi;
+                out[j].crank_deg = s.crank_deg;
+            }
+        }
+    }
+    for b in &mut out {
+        b.ratio = b.peak_compression_n / b.euler_load_n;
+    }
+    Ok(out)
+}
