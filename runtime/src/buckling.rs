@@ -3,6 +3,7 @@
 //! ([`crate::axial_force`]).
 
 use crate::axial_force::{axial_forces, link_masses, minimum};
+use crate::error::Error;
 use crate::simulate::{RunResult, System};
 
 /// The peak compression of one link over a run, against its Euler load.
@@ -24,7 +25,7 @@ pub struct Buckling {
 /// The peak compression of every link over the samples of a run, from the rigid-body
 /// inverse dynamics (the same axial force the geometric stiffness uses, whether or not the
 /// scene switches that on), with gravity and lumped masses as the scene's effects say.
-pub fn buckling(sys: &System, result: &RunResult) -> Result<Vec<Buckling>, String> {
+pub fn buckling(sys: &System, result: &RunResult) -> Result<Vec<Buckling>, Error> {
     let model = &sys.model;
     let masses = link_masses(model, sys.terms.lumped_masses);
     let g = sys.terms.gravity.unwrap_or([0.0, 0.0]);
@@ -41,8 +42,8 @@ pub fn buckling(sys: &System, result: &RunResult) -> Result<Vec<Buckling>, Strin
         })
         .collect();
     for s in &result.samples {
-        let (_, states) = sys.states(s.time).map_err(|e| e.to_string())?;
-        for (j, p) in axial_forces(model, &states, &masses, g)?.iter().enumerate() {
+        let (_, states) = sys.states(s.time).map_err(|e| Error::Model(e.to_string()))?;
+        for (j, p) in axial_forces(model, &states, &masses, g).map_err(Error::Model)?.iter().enumerate() {
             let (min, xi) = minimum(p, model.links[j].length);
             if -min > out[j].peak_compression_n {
                 out[j].peak_compression_n = -min;

@@ -44,17 +44,29 @@ struct ErrataFile {
     erratum: Vec<Erratum>,
 }
 
+/// An errata file that does not read as errata (it was embedded at compile time, so this is
+/// a fault of the build, not of the user's input).
+#[derive(Debug, thiserror::Error)]
+#[error("tests/thesis/{file}: {message}")]
+pub struct ErrataError {
+    pub file: &'static str,
+    pub message: String,
+}
+
 /// Every erratum of every file, each with the file it comes from.
-pub fn all() -> Result<Vec<(&'static str, Erratum)>, String> {
+pub fn all() -> Result<Vec<(&'static str, Erratum)>, ErrataError> {
     let mut out = Vec::new();
     for (name, text) in FILES {
-        let file: ErrataFile = toml::from_str(text).map_err(|e| format!("tests/thesis/{name}: {e}"))?;
+        let file: ErrataFile = toml::from_str(text).map_err(|e| ErrataError {
+            file: name,
+            message: e.to_string(),
+        })?;
         for e in file.erratum {
             if !matches!(e.kind.as_str(), "ocr" | "typo" | "error") {
-                return Err(format!(
-                    "tests/thesis/{name}: erratum {} '{}': kind '{}' is not ocr, typo or error",
-                    e.equation, e.entry, e.kind
-                ));
+                return Err(ErrataError {
+                    file: name,
+                    message: format!("erratum {} '{}': kind '{}' is not ocr, typo or error", e.equation, e.entry, e.kind),
+                });
             }
             out.push((name, e));
         }

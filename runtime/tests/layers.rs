@@ -115,7 +115,7 @@ fn code_only(text: &str) -> String {
                 i += 1;
                 continue;
             }
-            let close: Vec<u8> = std::iter::once(b'"').chain(std::iter::repeat(b'#').take(hashes)).collect();
+            let close: Vec<u8> = std::iter::once(b'"').chain(std::iter::repeat_n(b'#', hashes)).collect();
             j += 1;
             while j < b.len() && !b[j..].starts_with(&close) {
                 j += 1;
@@ -129,7 +129,7 @@ fn code_only(text: &str) -> String {
             }
             i += 1;
             out.push_str("\"\"");
-        } else if b[i] == b'\'' && b.get(i + 2) == Some(&b'\'') || b[i] == b'\'' && b.get(i + 1) == Some(&b'\\') {
+        } else if b[i] == b'\'' && (b.get(i + 2) == Some(&b'\'') || b.get(i + 1) == Some(&b'\\')) {
             // A character literal ('x', '\n', '\u{..}'); a lifetime has no closing quote.
             i += 1;
             while i < b.len() && b[i] != b'\'' {
@@ -160,7 +160,7 @@ fn without_tests(code: &str) -> (String, Vec<String>) {
         out.push_str(&rest[..at]);
         let after = &rest[at + "#[cfg(test)]".len()..];
         let item_end = match (after.find('{'), after.find(';')) {
-            (Some(brace), semi) if semi.map_or(true, |s| brace < s) => {
+            (Some(brace), semi) if semi.is_none_or(|s| brace < s) => {
                 let mut depth = 0;
                 let mut end = after.len();
                 for (k, c) in after[brace..].char_indices() {
