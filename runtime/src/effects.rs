@@ -5,7 +5,7 @@
 //! its own few lines of assembly), and [`Model::assemble`](crate::assembly::Model::assemble)
 //! calls it only when it is on. [`contributions`] switches each effect of a scene alone (off
 //! when the scene has it on, on when it has it off) and reports the change of every link's peak
-//! midspan bending strain, with the assembly time the effect costs; [`bench`] switches them off
+//! midspan bending strain, with the assembly time the effect costs; [`bench()`] switches them off
 //! one after another and times the assembly.
 
 use std::time::Instant;
@@ -262,7 +262,7 @@ pub fn contributions_markdown(title: &str, s: &Study) -> String {
     md
 }
 
-/// One line of [`bench`]: the effects still on and the median assembly time.
+/// One line of [`bench()`]: the effects still on and the median assembly time.
 #[derive(Clone, Debug)]
 pub struct BenchRow {
     pub off: Vec<Effect>,

@@ -492,7 +492,7 @@ pub fn write(dir: &std::path::Path, r: &ModesResult, scene_file: &str, scene: &S
     write_with(dir, r, scene_file, scene, &[])
 }
 
-/// [`write`] and the `extra` files (e.g. [`shape_files`]).
+/// [`write()`] and the `extra` files (e.g. [`shape_files`]).
 pub fn write_with(
     dir: &std::path::Path,
     r: &ModesResult,
