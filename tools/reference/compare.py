@@ -2,6 +2,7 @@
 
     cargo build --release --bin ked
     python3 tools/reference/compare.py [--ked target/release/ked] [--markdown]
+    python3 tools/reference/compare.py --mechanism slider-crank    # slider-crank-beta.toml against slidercrank.py's results
 
 For each reference case (speed, damping ratio) it writes a copy of hossne-fourbar-beta.toml with
 that speed and rayleigh_beta (and geometric_stiffness on, then off), runs
@@ -32,33 +33,38 @@ ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, HERE)
 import fourbar  # noqa: E402
 import run_reference  # noqa: E402
+import run_slider_crank  # noqa: E402
+import slidercrank  # noqa: E402
 
 LINKS = ("coupler", "output")
 
 
-def scene_text(rpm, zeta, geometric, elements):
-    s = open(os.path.join(HERE, "hossne-fourbar-beta.toml")).read()
+def scene_text(rpm, zeta, geometric, elements, base="hossne-fourbar-beta.toml", beta_for=fourbar.beta_for):
+    """rpm: a number (rpm) or a ked speed string such as "150 rad/s"."""
+    speed = rpm if isinstance(rpm, str) else f"{rpm} rpm"
+    s = open(os.path.join(HERE, base)).read()
     s, n0 = re.subn(r"(?m)^elements_per_link = .*$", f"elements_per_link = {elements}", s)
-    s, n1 = re.subn(r'(?m)^speed = ".*"$', f'speed = "{rpm} rpm"', s)
-    s, n2 = re.subn(r"(?m)^rayleigh_beta = .*$", f"rayleigh_beta = {fourbar.beta_for(zeta)!r}", s)
+    s, n1 = re.subn(r'(?m)^speed = ".*"$', f'speed = "{speed}"', s)
+    s, n2 = re.subn(r"(?m)^rayleigh_beta = .*$", f"rayleigh_beta = {beta_for(zeta)!r}", s)
     s, n3 = re.subn(r"(?m)^geometric_stiffness = .*$", f"geometric_stiffness = {'true' if geometric else 'false'}", s)
     if (n0, n1, n2, n3) != (1, 1, 1, 1):
-        raise SystemExit("hossne-fourbar-beta.toml: expected one line each of elements_per_link, speed, rayleigh_beta, geometric_stiffness")
+        raise SystemExit(f"{base}: expected one line each of elements_per_link, speed, rayleigh_beta, geometric_stiffness")
     return s
 
 
-def run_ked(ked, rpm, zeta, geometric, elements):
+def run_ked(ked, rpm, zeta, geometric, elements, links=LINKS, **scene):
     with tempfile.TemporaryDirectory() as tmp:
-        scene = os.path.join(tmp, "scene.toml")
-        with open(scene, "w") as f:
-            f.write(scene_text(rpm, zeta, geometric, elements))
+        path = os.path.join(tmp, "scene.toml")
+        with open(path, "w") as f:
+            f.write(scene_text(rpm, zeta, geometric, elements, **scene))
+        scene = path
         out = os.path.join(tmp, "out")
         r = subprocess.run([ked, "run", scene, "--out", out, "--quiet"], capture_output=True, text=True)
         if r.returncode != 0:
             raise SystemExit(f"ked run failed (rpm {rpm}, zeta {zeta}, geometric {geometric}):\n{r.stderr}")
         rows = list(csv.DictReader(open(os.path.join(out, "strains.csv"))))
         summary = json.load(open(os.path.join(out, "summary.json")))
-    data = {k: {} for k in LINKS}
+    data = {k: {} for k in links}
     for row in rows:
         if row["link"] in data:
             # ked labels the last step of the steady revolution 0 or 360: one angle.
@@ -101,12 +107,51 @@ def compare(ked_data, ref_rows, ref_peaks, link, col="bending"):
     return all_k.max(), all_k.min(), diff, corr
 
 
+def slider_crank(args):
+    """The slider-crank table: ked's rod ("coupler") against the reference's rod, per speed and ratio."""
+    elements = args.ked_elements or 2
+    print(f"ked: {elements} quintic element(s) per link (slider-crank-beta.toml); reference: {run_slider_crank.PRODUCTION_ELEMENTS} ANCF cable elements, step {run_slider_crank.PRODUCTION_STEP} deg")
+    print()
+    print("| speed | ζ | ked's deflection / length | reference + / − µε | ked with K_G + / − | max diff / ref peak | corr | ked without K_G + / − | max diff / ref peak | corr |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    scene = dict(base="slider-crank-beta.toml", beta_for=slidercrank.beta_for)
+    for zeta in run_slider_crank.ZETAS:
+        for speed in run_slider_crank.SPEEDS:
+            path = os.path.join(HERE, "results", run_slider_crank.case_name(speed, zeta))
+            if not os.path.exists(path):
+                print(f"| {speed} | {zeta * 100:g} % | | no reference CSV | | | | | | |")
+                continue
+            ref = list(csv.DictReader(open(path)))
+            rows = [{"crank_deg": r["crank_deg"], "coupler_bending_ustrain": r["rod_bending_ustrain"], "coupler_axial_ustrain": r["rod_axial_ustrain"]} for r in ref]
+            peaks = None
+            for row in csv.DictReader(open(os.path.join(HERE, "results", "slidercrank-cases.csv"))):
+                if row["speed"] == speed and float(row["zeta"]) == zeta and int(row["elements_per_link"]) == run_slider_crank.PRODUCTION_ELEMENTS and float(row["step_deg"]) == run_slider_crank.PRODUCTION_STEP:
+                    peaks = {"coupler": (float(row["rod_bending_max"]), float(row["rod_bending_min"]))}
+            ked_speed = speed.replace("rpm", " rpm").replace("rad/s", " rad/s")
+            with_kg, defl = run_ked(args.ked, ked_speed, zeta, True, elements, links=("coupler",), **scene)
+            without, _ = run_ked(args.ked, ked_speed, zeta, False, elements, links=("coupler",), **scene)
+            a = compare(with_kg, rows, peaks, "coupler")
+            b = compare(without, rows, peaks, "coupler")
+            rp = peaks["coupler"]
+            print(
+                f"| {speed} | {zeta * 100:g} % | {defl * 100:.2f} % | {rp[0]:.1f} / {rp[1]:.1f} | {a[0]:.1f} / {a[1]:.1f} | {a[2] * 100:.1f} % | {a[3]:.3f} "
+                f"| {b[0]:.1f} / {b[1]:.1f} | {b[2] * 100:.1f} % | {b[3]:.3f} |",
+                flush=True,
+            )
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--ked", default=os.path.join(ROOT, "target", "release", "ked"))
-    ap.add_argument("--ked-elements", type=int, default=1, help="ked's elements per link (the bundled scene: 1 quintic)")
+    ap.add_argument("--ked-elements", type=int, default=None, help="ked's elements per link (default: the bundled scenes', 1 quintic for the four-bar, 2 for the slider-crank)")
     ap.add_argument("--rpm", type=int, nargs="*", default=run_reference.SPEEDS)
+    ap.add_argument("--mechanism", choices=["fourbar", "slider-crank"], default="fourbar")
     args = ap.parse_args()
+    if not os.path.exists(args.ked):
+        raise SystemExit(f"{args.ked} not found: cargo build --release --bin ked")
+    if args.mechanism == "slider-crank":
+        return slider_crank(args)
+    args.ked_elements = args.ked_elements or 1
     print(f"ked: {args.ked_elements} quintic element(s) per link; reference: {run_reference.PRODUCTION_ELEMENTS} ANCF cable elements per link, step {run_reference.PRODUCTION_STEP} deg")
     print()
     if not os.path.exists(args.ked):

@@ -260,14 +260,15 @@ class FourBar:
         return out, wall
 
 
-def steady(rpm, zeta, n_el, step_deg, tol=1e-3, chunk=2, max_revs=200, log=print):
+def steady(rpm, zeta, n_el, step_deg, tol=1e-3, chunk=2, max_revs=200, log=print, model=None):
     """Runs until two successive revolutions agree within tol of their peak (bending, both links).
 
     Returns (crank_deg, {(link, estimator): (bending, axial)} over the steady revolution,
     revolutions, change, wall per rev, model); estimator "mid" is the reference's value
     (see midspan_points), "node" the one-sided average at the midspan node for even n.
+    `model` is the class built (FourBar by default; slidercrank.SliderCrank has the same interface).
     """
-    fb = FourBar(rpm, zeta, n_el, step_deg)
+    fb = (model or FourBar)(rpm, zeta, n_el, step_deg)
     spr = fb.steps_per_rev
     done = 0
     prev = None
@@ -277,7 +278,7 @@ def steady(rpm, zeta, n_el, step_deg, tol=1e-3, chunk=2, max_revs=200, log=print
         walls.append(wall / chunk)
         done += chunk
         # The stored data are the steps of this chunk (the continuation restarts the store).
-        tt, _, _ = out[("coupler", "mid")]
+        tt, _, _ = next(iter(out.values()))
         tt = tt[-chunk * spr :]
         revs = {k: (b[-chunk * spr :].reshape(chunk, spr), a[-chunk * spr :].reshape(chunk, spr)) for k, (_, b, a) in out.items()}
         for r in range(chunk):
