@@ -8,6 +8,7 @@
 use crate::eom::{equations_of_motion, EquationsOfMotion};
 use crate::integrals::{integrals, Integrals};
 use crate::matrix::Matrix;
+use crate::nonlinear::{nonlinear_strain, NonlinearStrain};
 use crate::poly::{Poly, Var};
 use crate::rotation::{rotation, to_global};
 use crate::shape::{dx, shape_functions, Dof, ElementSpec, ShapeFunctions};
@@ -30,6 +31,9 @@ pub struct Element {
     /// Hessian of V_G = ½ ∫ P w'² dx in the nodal coordinates. It adds to K_D when the axial
     /// force of the link is known (from the rigid-body inverse dynamics); the thesis drops it.
     pub geometric: Matrix,
+    /// The next-order strain terms of ε = u′ + ½w′² (energy, internal forces, tangents),
+    /// which the linear theory drops.
+    pub nonlinear: NonlinearStrain,
     /// Q with the rates ẍ₁, ÿ₁ replaced by the acceleration components of node 1 in the
     /// element frame: a_x1 = ẍ₁ − θ̇ẏ₁, a_y1 = ÿ₁ + θ̇ẋ₁.
     pub load_accel: Matrix,
@@ -89,6 +93,7 @@ pub fn derive(spec: ElementSpec) -> Result<Element, String> {
     }
     let load_accel = accel_form(&eom.load)?;
     let geometric = geometric_stiffness(&shape, &integrals)?;
+    let nonlinear = nonlinear_strain(&spec, &shape, &geometric)?;
 
     let t = rotation(&spec);
     // With S = [T] s and [T] turning with θ(t): s = Tᵀ S, ṡ = Tᵀ Ṡ + Ṫᵀ S,
@@ -123,6 +128,7 @@ pub fn derive(spec: ElementSpec) -> Result<Element, String> {
         centrifugal,
         tangential,
         geometric,
+        nonlinear,
         load_accel,
         rotation: t,
         global,
@@ -183,6 +189,7 @@ impl Element {
     /// Every derived object, in pipeline order. The keys of ked's JSON output.
     pub fn objects(&self) -> Vec<(&'static str, &'static str, Matrix)> {
         let i = &self.integrals;
+        let nl = &self.nonlinear;
         let col = |v: &[Poly]| Matrix::column(v.to_vec());
         vec![
             ("C", "[C], nodal conditions (s) = [C](A) (5.18)", self.shape.c.clone()),
@@ -217,6 +224,33 @@ impl Element {
                 "geometric stiffness P0 [K_G0] + P1 [K_G1] + P2 [K_G2] of the axial force P(x) = P0 + P1 x + P2 x^2 (tension positive)",
                 self.geometric.clone(),
             ),
+            (
+                "V3_V4",
+                "next-order strain energy of eps = u' + (w')^2/2: V3 = EA/2 int u' (w')^2 dx, V4 = EA/8 int (w')^4 dx",
+                Matrix::column(vec![nl.cubic_energy.clone(), nl.quartic_energy.clone()]),
+            ),
+            (
+                "f_axial_force",
+                "internal force of the elastic axial force EA u' on the slope: EA int u' w' N_w'^T dx",
+                nl.axial_force.clone(),
+            ),
+            (
+                "f_foreshortening",
+                "internal force of the foreshortening on the chord: EA/2 int (w')^2 N_u'^T dx",
+                nl.foreshortening.clone(),
+            ),
+            (
+                "f_quartic",
+                "internal force of the quartic strain term: EA/2 int (w')^3 N_w'^T dx",
+                nl.quartic.clone(),
+            ),
+            (
+                "K_axial_force",
+                "tangent of f_axial_force (its w-w block is K_G of P = EA u')",
+                nl.axial_force_tangent.clone(),
+            ),
+            ("K_foreshortening", "tangent of f_foreshortening", nl.foreshortening_tangent.clone()),
+            ("K_quartic", "tangent of f_quartic", nl.quartic_tangent.clone()),
             ("M_D", "mass matrix, coefficient of s'' (7.24, F.1)", self.eom.mass.clone()),
             ("A_D", "[A_D] = m([A] - [A]^T) (7.25, F.3)", self.a_d.clone()),
             ("gyroscopic", "coefficient of s' (= -2 thetadot A_D, 7.28)", self.eom.gyroscopic.clone()),

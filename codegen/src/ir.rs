@@ -213,6 +213,15 @@ pub fn param_ident(v: Var) -> &'static str {
     }
 }
 
+/// The stem of a binding's name: the parameter's name, or `q<i>` for an element DOF (the
+/// nonlinear strain kernels read the DOFs, as `q1`, `q2`, … unpacked from an array).
+fn binding_stem(v: Var) -> String {
+    match v {
+        Var::Q(i) => format!("q{}", i + 1),
+        other => param_ident(other).to_string(),
+    }
+}
+
 /// The name `ked kernel --set` uses for a parameter (the symbol names of `ked derive`).
 pub fn param_key(v: Var) -> String {
     v.name()
@@ -341,12 +350,13 @@ impl Body {
         if let Some(id) = self.powers.get(&(v, e)) {
             return Expr::Local(id.clone());
         }
+        let stem = binding_stem(v);
         let name = if e > 0 {
-            format!("{}{}", param_ident(v), e)
+            format!("{stem}{e}")
         } else if e == -1 {
-            format!("inv_{}", param_ident(v))
+            format!("inv_{stem}")
         } else {
-            format!("inv_{}{}", param_ident(v), -e)
+            format!("inv_{stem}{}", -e)
         };
         let expr = if e == -1 {
             self.ops.divisions += 1;

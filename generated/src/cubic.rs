@@ -1733,6 +1733,443 @@ pub fn global_blocks<
     load[5] = t54 * (0.05 * t64 + 0.08333333333333333 * ay1);
     (mass, damping, stiffness, elastic, load)
 }
+/// The next-order strain energy [V3, V4] of the `cubic` element at the element DOFs `q` (element frame): V3 = EA/2 int u' (w')^2 dx (cubic), V4 = EA/8 int (w')^4 dx (quartic), from eps = u' + (w')^2/2. Exact formula: object `V3_V4` of `ked derive`. Cost: 161 multiplications, 50 additions.
+#[inline]
+#[must_use]
+pub fn nonlinear_strain_energy(l: f64, ea: f64, q: &[f64; 6]) -> [f64; 2] {
+    let [q1, q2, q3, q4, q5, q6] = *q;
+    let inv_l = 1.0 / l;
+    let inv_l2 = inv_l * inv_l;
+    let t0 = inv_l2 * q1;
+    let t1 = t0 * q2;
+    let t2 = t1 * q5;
+    let q22 = q2 * q2;
+    let t3 = t0 * q22;
+    let q52 = q5 * q5;
+    let t4 = t0 * q52;
+    let t5 = inv_l2 * q2;
+    let t6 = t5 * q4;
+    let t7 = t6 * q5;
+    let t8 = inv_l2 * q22;
+    let t9 = t8 * q4;
+    let t10 = inv_l2 * q4;
+    let t11 = t10 * q52;
+    let t12 = inv_l * q1;
+    let t13 = t12 * q2;
+    let t14 = t13 * q3;
+    let t15 = t13 * q6;
+    let t16 = t12 * q3;
+    let t17 = t16 * q5;
+    let t18 = t12 * q5;
+    let t19 = t18 * q6;
+    let t20 = inv_l * q2;
+    let t21 = t20 * q3;
+    let t22 = t21 * q4;
+    let t23 = t20 * q4;
+    let t24 = t23 * q6;
+    let t25 = inv_l * q3;
+    let t26 = t25 * q4;
+    let t27 = t26 * q5;
+    let t28 = inv_l * q4;
+    let t29 = t28 * q5;
+    let t30 = t29 * q6;
+    let t31 = q1 * q3;
+    let t32 = t31 * q6;
+    let q32 = q3 * q3;
+    let t33 = q1 * q32;
+    let q62 = q6 * q6;
+    let t34 = q1 * q62;
+    let t35 = q3 * q4;
+    let t36 = t35 * q6;
+    let t37 = q32 * q4;
+    let t38 = q4 * q62;
+    let inv_l3 = inv_l2 * inv_l;
+    let t39 = inv_l3 * q2;
+    let q53 = q52 * q5;
+    let t40 = t39 * q53;
+    let t41 = inv_l3 * q22;
+    let t42 = t41 * q52;
+    let q23 = q22 * q2;
+    let t43 = inv_l3 * q23;
+    let t44 = t43 * q5;
+    let q24 = q23 * q2;
+    let t45 = inv_l3 * q24;
+    let q54 = q53 * q5;
+    let t46 = inv_l3 * q54;
+    let t47 = t5 * q3;
+    let t48 = t47 * q52;
+    let t49 = t5 * q52;
+    let t50 = t49 * q6;
+    let t51 = t8 * q3;
+    let t52 = t51 * q5;
+    let t53 = t8 * q5;
+    let t54 = t53 * q6;
+    let t55 = inv_l2 * q23;
+    let t56 = t55 * q3;
+    let t57 = t55 * q6;
+    let t58 = inv_l2 * q3;
+    let t59 = t58 * q53;
+    let t60 = inv_l2 * q53;
+    let t61 = t60 * q6;
+    let t62 = t20 * q32;
+    let t63 = t62 * q5;
+    let t64 = t20 * q5;
+    let t65 = t64 * q62;
+    let t66 = inv_l * q22;
+    let t67 = t66 * q32;
+    let t68 = t66 * q62;
+    let t69 = inv_l * q32;
+    let t70 = t69 * q52;
+    let t71 = inv_l * q52;
+    let t72 = t71 * q62;
+    let t73 = l * q3;
+    let q63 = q62 * q6;
+    let t74 = t73 * q63;
+    let t75 = l * q32;
+    let t76 = t75 * q62;
+    let q33 = q32 * q3;
+    let t77 = l * q33;
+    let t78 = t77 * q6;
+    let q34 = q33 * q3;
+    let t79 = l * q34;
+    let q64 = q63 * q6;
+    let t80 = l * q64;
+    let t81 = q2 * q3;
+    let t82 = t81 * q62;
+    let t83 = q2 * q32;
+    let t84 = t83 * q6;
+    let t85 = q2 * q33;
+    let t86 = q2 * q63;
+    let t87 = q3 * q5;
+    let t88 = t87 * q62;
+    let t89 = q32 * q5;
+    let t90 = t89 * q6;
+    let t91 = q33 * q5;
+    let t92 = q5 * q63;
+    [
+        ea
+            * (1.2 * t2 - 0.6 * t3 - 0.6 * t4 - 1.2 * t7 + 0.6 * t9 + 0.6 * t11
+                - 0.1 * t14 - 0.1 * t15 + 0.1 * t17 + 0.1 * t19 + 0.1 * t22 + 0.1 * t24
+                - 0.1 * t27 - 0.1 * t30 + 0.03333333333333333 * t32
+                - 0.06666666666666667 * t33 - 0.06666666666666667 * t34
+                - 0.03333333333333333 * t36 + 0.06666666666666667 * t37
+                + 0.06666666666666667 * t38),
+        -ea
+            * (1.0285714285714285 * t40 - 1.542857142857143 * t42
+                + 1.0285714285714285 * t44 - 0.2571428571428571 * t45
+                - 0.2571428571428571 * t46 - 0.38571428571428573 * t48
+                - 0.38571428571428573 * t50 + 0.38571428571428573 * t52
+                + 0.38571428571428573 * t54 - 0.12857142857142856 * t56
+                - 0.12857142857142856 * t57 + 0.12857142857142856 * t59
+                + 0.12857142857142856 * t61 + 0.12857142857142856 * t63
+                + 0.12857142857142856 * t65 - 0.06428571428571428 * t67
+                - 0.06428571428571428 * t68 - 0.06428571428571428 * t70
+                - 0.06428571428571428 * t72 + 0.0035714285714285713 * t74
+                - 0.0035714285714285713 * t76 + 0.0035714285714285713 * t78
+                - 0.007142857142857143 * t79 - 0.007142857142857143 * t80
+                - 0.010714285714285714 * t82 - 0.010714285714285714 * t84
+                + 0.0035714285714285713 * t85 + 0.0035714285714285713 * t86
+                + 0.010714285714285714 * t88 + 0.010714285714285714 * t90
+                - 0.0035714285714285713 * t91 - 0.0035714285714285713 * t92),
+    ]
+}
+/// Internal force and tangent stiffness of the next-order strain terms of the `cubic` element at the element DOFs `q` (element frame, DOFs ordered u(0), w(0), w'(0), u(L), w(L), w'(L)), to be added to the linear K s and K: `AXIAL_FORCE`: EA int u' w' N_w'^T dx, the geometric stiffness of the element's own axial force EA u' (its w-w tangent is `geometric_stiffness` with p0 + p1 x + p2 x^2 = EA u'); `FORESHORTENING`: EA/2 int (w')^2 N_u'^T dx, the pull of the bending on the chord; `QUARTIC`: EA/2 int (w')^3 N_w'^T dx. Each tangent is the exact Jacobian of its force; with all three on, the force is the gradient of V3 + V4 (`nonlinear_strain_energy`) and the tangent its symmetric Hessian. Exact formulas: objects `f_axial_force`, `f_foreshortening`, `f_quartic`, `K_axial_force`, `K_foreshortening`, `K_quartic` of `ked derive`. Cost with every flag on: 58 nonzero entries (20 distinct up to sign), 264 multiplications, 138 additions (and one per summed term), 1 divisions.
+#[inline]
+#[must_use]
+#[allow(clippy::type_complexity, non_snake_case)]
+pub fn nonlinear_strain<
+    const AXIAL_FORCE: bool,
+    const FORESHORTENING: bool,
+    const QUARTIC: bool,
+>(l: f64, ea: f64, q: &[f64; 6]) -> ([f64; 6], [[f64; 6]; 6]) {
+    let [q1, q2, q3, q4, q5, q6] = *q;
+    let inv_l = 1.0 / l;
+    let t0 = inv_l * q1;
+    let t1 = t0 * q2;
+    let t2 = t0 * q5;
+    let t3 = inv_l * q2;
+    let t4 = t3 * q4;
+    let t5 = inv_l * q4;
+    let t6 = t5 * q5;
+    let t7 = q1 * q3;
+    let t8 = q1 * q6;
+    let t9 = q3 * q4;
+    let t10 = q4 * q6;
+    let t11 = ea * inv_l;
+    let v0 = t11
+        * (1.2 * t1 - 1.2 * t2 - 1.2 * t4 + 1.2 * t6 + 0.1 * t7 + 0.1 * t8 - 0.1 * t9
+            - 0.1 * t10);
+    let inv_l2 = inv_l * inv_l;
+    let t12 = inv_l2 * q2;
+    let t13 = t12 * q5;
+    let q22 = q2 * q2;
+    let t14 = inv_l2 * q22;
+    let q52 = q5 * q5;
+    let t15 = inv_l2 * q52;
+    let t16 = t3 * q3;
+    let t17 = t3 * q6;
+    let t18 = inv_l * q3;
+    let t19 = t18 * q5;
+    let t20 = inv_l * q5;
+    let t21 = t20 * q6;
+    let t22 = q3 * q6;
+    let q32 = q3 * q3;
+    let q62 = q6 * q6;
+    let v3 = ea
+        * (1.2 * t13 - 0.6 * t14 - 0.6 * t15 - 0.1 * t16 - 0.1 * t17 + 0.1 * t19
+            + 0.1 * t21 + 0.03333333333333333 * t22 - 0.06666666666666667 * q32
+            - 0.06666666666666667 * q62);
+    let inv_l3 = inv_l2 * inv_l;
+    let t23 = inv_l3 * q2;
+    let t24 = t23 * q52;
+    let t25 = inv_l3 * q22;
+    let t26 = t25 * q5;
+    let q23 = q22 * q2;
+    let t27 = inv_l3 * q23;
+    let q53 = q52 * q5;
+    let t28 = inv_l3 * q53;
+    let t29 = t12 * q3;
+    let t30 = t29 * q5;
+    let t31 = t13 * q6;
+    let t32 = t14 * q3;
+    let t33 = t14 * q6;
+    let t34 = inv_l2 * q3;
+    let t35 = t34 * q52;
+    let t36 = t15 * q6;
+    let t37 = t3 * q32;
+    let t38 = t3 * q62;
+    let t39 = inv_l * q32;
+    let t40 = t39 * q5;
+    let t41 = t20 * q62;
+    let t42 = q3 * q62;
+    let t43 = q32 * q6;
+    let q33 = q32 * q3;
+    let q63 = q62 * q6;
+    let v4 = ea
+        * (3.085714285714286 * t24 - 3.085714285714286 * t26 + 1.0285714285714285 * t27
+            - 1.0285714285714285 * t28 - 0.7714285714285715 * t30
+            - 0.7714285714285715 * t31 + 0.38571428571428573 * t32
+            + 0.38571428571428573 * t33 + 0.38571428571428573 * t35
+            + 0.38571428571428573 * t36 + 0.12857142857142856 * t37
+            + 0.12857142857142856 * t38 - 0.12857142857142856 * t40
+            - 0.12857142857142856 * t41 + 0.010714285714285714 * t42
+            + 0.010714285714285714 * t43 - 0.0035714285714285713 * q33
+            - 0.0035714285714285713 * q63);
+    let t44 = t12 * q52;
+    let t45 = t14 * q5;
+    let t46 = inv_l2 * q23;
+    let t47 = inv_l2 * q53;
+    let t48 = t16 * q5;
+    let t49 = inv_l * q22;
+    let t50 = t49 * q3;
+    let t51 = t18 * q52;
+    let t52 = l * q3;
+    let t53 = t52 * q62;
+    let t54 = l * q32;
+    let t55 = t54 * q6;
+    let t56 = l * q33;
+    let t57 = l * q63;
+    let t58 = q2 * q3;
+    let t59 = t58 * q6;
+    let t60 = q2 * q32;
+    let t61 = q2 * q62;
+    let t62 = q3 * q5;
+    let t63 = t62 * q6;
+    let t64 = q32 * q5;
+    let t65 = q5 * q62;
+    let t66 = t3 * q5;
+    let t67 = t66 * q6;
+    let t68 = t49 * q6;
+    let t69 = inv_l * q52;
+    let t70 = t69 * q6;
+    let v7 = t11 * (1.2 * t3 - 1.2 * t20 + 0.1 * q3 + 0.1 * q6);
+    let t71 = ea * inv_l2;
+    let v8 = t71 * (1.2 * q1 - 1.2 * q4);
+    let v9 = t11 * (0.1 * q1 - 0.1 * q4);
+    let v10 = ea
+        * (0.1 * t3 - 0.1 * t20 + 0.13333333333333333 * q3 - 0.03333333333333333 * q6);
+    let v11 = ea * (0.13333333333333333 * q1 - 0.13333333333333333 * q4);
+    let v12 = ea * (0.03333333333333333 * q1 - 0.03333333333333333 * q4);
+    let v13 = ea
+        * (0.1 * t3 - 0.1 * t20 - 0.03333333333333333 * q3 + 0.13333333333333333 * q6);
+    let v14 = t11
+        * (6.171428571428572 * t13 - 3.085714285714286 * t14 - 3.085714285714286 * t15
+            - 0.7714285714285715 * t16 - 0.7714285714285715 * t17
+            + 0.7714285714285715 * t19 + 0.7714285714285715 * t21
+            - 0.12857142857142856 * q32 - 0.12857142857142856 * q62);
+    let v15 = ea
+        * (0.7714285714285715 * t13 - 0.38571428571428573 * t14
+            - 0.38571428571428573 * t15 - 0.2571428571428571 * t16
+            + 0.2571428571428571 * t19 - 0.02142857142857143 * t22
+            + 0.010714285714285714 * q32 - 0.010714285714285714 * q62);
+    let v16 = ea
+        * (0.7714285714285715 * t13 - 0.38571428571428573 * t14
+            - 0.38571428571428573 * t15 - 0.2571428571428571 * t17
+            + 0.2571428571428571 * t21 - 0.02142857142857143 * t22
+            - 0.010714285714285714 * q32 + 0.010714285714285714 * q62);
+    let t72 = t52 * q6;
+    let t73 = l * q62;
+    let t74 = q2 * q6;
+    let t75 = q5 * q6;
+    let v18 = ea
+        * (0.014285714285714285 * t72 - 0.010714285714285714 * t54
+            - 0.010714285714285714 * t73 + 0.02142857142857143 * t58
+            + 0.02142857142857143 * t74 - 0.02142857142857143 * t62
+            - 0.02142857142857143 * t75);
+    let mut force = [0.0; 6];
+    let mut tangent = [[0.0; 6]; 6];
+    if FORESHORTENING {
+        force[0] = v3;
+    }
+    force[1] = (if AXIAL_FORCE { -v0 } else { 0.0 }) + (if QUARTIC { v4 } else { 0.0 });
+    force[2] = (if AXIAL_FORCE {
+        -ea
+            * (0.1 * t1 - 0.1 * t2 - 0.1 * t4 + 0.1 * t6 + 0.13333333333333333 * t7
+                - 0.03333333333333333 * t8 - 0.13333333333333333 * t9
+                + 0.03333333333333333 * t10)
+    } else {
+        0.0
+    })
+        + (if QUARTIC {
+            ea
+                * (0.38571428571428573 * t44 - 0.38571428571428573 * t45
+                    + 0.12857142857142856 * t46 - 0.12857142857142856 * t47
+                    - 0.2571428571428571 * t48 + 0.12857142857142856 * t50
+                    + 0.12857142857142856 * t51 + 0.007142857142857143 * t53
+                    - 0.010714285714285714 * t55 + 0.02857142857142857 * t56
+                    - 0.0035714285714285713 * t57 + 0.02142857142857143 * t59
+                    - 0.010714285714285714 * t60 + 0.010714285714285714 * t61
+                    - 0.02142857142857143 * t63 + 0.010714285714285714 * t64
+                    - 0.010714285714285714 * t65)
+        } else {
+            0.0
+        });
+    if FORESHORTENING {
+        force[3] = -v3;
+    }
+    force[4] = (if AXIAL_FORCE { v0 } else { 0.0 }) + (if QUARTIC { -v4 } else { 0.0 });
+    force[5] = (if AXIAL_FORCE {
+        -ea
+            * (0.1 * t1 - 0.1 * t2 - 0.1 * t4 + 0.1 * t6 - 0.03333333333333333 * t7
+                + 0.13333333333333333 * t8 + 0.03333333333333333 * t9
+                - 0.13333333333333333 * t10)
+    } else {
+        0.0
+    })
+        + (if QUARTIC {
+            ea
+                * (0.38571428571428573 * t44 - 0.38571428571428573 * t45
+                    + 0.12857142857142856 * t46 - 0.12857142857142856 * t47
+                    - 0.2571428571428571 * t67 + 0.12857142857142856 * t68
+                    + 0.12857142857142856 * t70 - 0.010714285714285714 * t53
+                    + 0.007142857142857143 * t55 - 0.0035714285714285713 * t56
+                    + 0.02857142857142857 * t57 + 0.02142857142857143 * t59
+                    + 0.010714285714285714 * t60 - 0.010714285714285714 * t61
+                    - 0.02142857142857143 * t63 - 0.010714285714285714 * t64
+                    + 0.010714285714285714 * t65)
+        } else {
+            0.0
+        });
+    if FORESHORTENING {
+        tangent[0][1] = -v7;
+    }
+    if FORESHORTENING {
+        tangent[0][2] = -v10;
+    }
+    if FORESHORTENING {
+        tangent[0][4] = v7;
+    }
+    if FORESHORTENING {
+        tangent[0][5] = -v13;
+    }
+    if AXIAL_FORCE {
+        tangent[1][0] = -v7;
+    }
+    tangent[1][1] = (if AXIAL_FORCE { -v8 } else { 0.0 })
+        + (if QUARTIC { -v14 } else { 0.0 });
+    tangent[1][2] = (if AXIAL_FORCE { -v9 } else { 0.0 })
+        + (if QUARTIC { -v15 } else { 0.0 });
+    if AXIAL_FORCE {
+        tangent[1][3] = v7;
+    }
+    tangent[1][4] = (if AXIAL_FORCE { v8 } else { 0.0 })
+        + (if QUARTIC { v14 } else { 0.0 });
+    tangent[1][5] = (if AXIAL_FORCE { -v9 } else { 0.0 })
+        + (if QUARTIC { -v16 } else { 0.0 });
+    if AXIAL_FORCE {
+        tangent[2][0] = -v10;
+    }
+    tangent[2][1] = (if AXIAL_FORCE { -v9 } else { 0.0 })
+        + (if QUARTIC { -v15 } else { 0.0 });
+    tangent[2][2] = (if AXIAL_FORCE { -v11 } else { 0.0 })
+        + (if QUARTIC {
+            -ea
+                * (0.2571428571428571 * t66 - 0.12857142857142856 * t49
+                    - 0.12857142857142856 * t69 + 0.02142857142857143 * t72
+                    - 0.08571428571428572 * t54 - 0.007142857142857143 * t73
+                    + 0.02142857142857143 * t58 - 0.02142857142857143 * t74
+                    - 0.02142857142857143 * t62 + 0.02142857142857143 * t75)
+        } else {
+            0.0
+        });
+    if AXIAL_FORCE {
+        tangent[2][3] = v10;
+    }
+    tangent[2][4] = (if AXIAL_FORCE { v9 } else { 0.0 })
+        + (if QUARTIC { v15 } else { 0.0 });
+    tangent[2][5] = (if AXIAL_FORCE { v12 } else { 0.0 })
+        + (if QUARTIC { v18 } else { 0.0 });
+    if FORESHORTENING {
+        tangent[3][1] = v7;
+    }
+    if FORESHORTENING {
+        tangent[3][2] = v10;
+    }
+    if FORESHORTENING {
+        tangent[3][4] = -v7;
+    }
+    if FORESHORTENING {
+        tangent[3][5] = v13;
+    }
+    if AXIAL_FORCE {
+        tangent[4][0] = v7;
+    }
+    tangent[4][1] = (if AXIAL_FORCE { v8 } else { 0.0 })
+        + (if QUARTIC { v14 } else { 0.0 });
+    tangent[4][2] = (if AXIAL_FORCE { v9 } else { 0.0 })
+        + (if QUARTIC { v15 } else { 0.0 });
+    if AXIAL_FORCE {
+        tangent[4][3] = -v7;
+    }
+    tangent[4][4] = (if AXIAL_FORCE { -v8 } else { 0.0 })
+        + (if QUARTIC { -v14 } else { 0.0 });
+    tangent[4][5] = (if AXIAL_FORCE { v9 } else { 0.0 })
+        + (if QUARTIC { v16 } else { 0.0 });
+    if AXIAL_FORCE {
+        tangent[5][0] = -v13;
+    }
+    tangent[5][1] = (if AXIAL_FORCE { -v9 } else { 0.0 })
+        + (if QUARTIC { -v16 } else { 0.0 });
+    tangent[5][2] = (if AXIAL_FORCE { v12 } else { 0.0 })
+        + (if QUARTIC { v18 } else { 0.0 });
+    if AXIAL_FORCE {
+        tangent[5][3] = v13;
+    }
+    tangent[5][4] = (if AXIAL_FORCE { v9 } else { 0.0 })
+        + (if QUARTIC { v16 } else { 0.0 });
+    tangent[5][5] = (if AXIAL_FORCE { -v11 } else { 0.0 })
+        + (if QUARTIC {
+            -ea
+                * (0.2571428571428571 * t66 - 0.12857142857142856 * t49
+                    - 0.12857142857142856 * t69 + 0.02142857142857143 * t72
+                    - 0.007142857142857143 * t54 - 0.08571428571428572 * t73
+                    - 0.02142857142857143 * t58 + 0.02142857142857143 * t74
+                    + 0.02142857142857143 * t62 - 0.02142857142857143 * t75)
+        } else {
+            0.0
+        });
+    (force, tangent)
+}
 /// The names of every block function of this module.
 pub const BLOCKS: [&str; 27] = [
     "mass",

@@ -9,6 +9,7 @@ use quote::{format_ident, quote};
 
 use crate::element::Element;
 use crate::ir::{block_doc, blocks, lower, param_ident, param_key, program, Block, Expr, OpCount};
+use crate::matrix::Matrix;
 use crate::poly::{Poly, Var};
 
 /// The command that regenerates the checked-in kernels; named in every generated item.
@@ -17,6 +18,10 @@ pub const REGENERATE: &str = "cargo run --bin ked -- generate";
 /// An expression as tokens, infix with only the IR's own parentheses.
 fn expr(e: &Expr) -> TokenStream {
     match e {
+        Expr::Param(Var::Q(i)) => {
+            let id = format_ident!("q{}", i + 1);
+            quote!(#id)
+        }
         Expr::Param(v) => {
             let id = format_ident!("{}", param_ident(*v));
             quote!(#id)
@@ -281,6 +286,9 @@ pub fn module_items(element: &Element) -> (TokenStream, Vec<(String, OpCount)>) 
     let (fused, fused_ops) = fused_global_fn(element);
     fns.push(fused);
     costs.push(("global_blocks".to_string(), fused_ops));
+    let (nonlinear, nonlinear_ops) = crate::render::rust::nonlinear_fns(element);
+    fns.push(nonlinear);
+    costs.push(("nonlinear_strain".to_string(), nonlinear_ops));
     let dispatch = dispatch_fn(&blocks);
     let tokens = quote! {
         /// Number of degrees of freedom of the element.
@@ -358,4 +366,105 @@ pub fn format_file(header: &str, items: TokenStream) -> String {
     out.push('\n');
     out.push_str(&prettyplease::unparse(&file));
     out
+}
+
+/// The nonlinear strain kernels of [`crate::nonlinear`], in the element frame, reading the
+/// element DOFs `q`: `nonlinear_strain_energy` → [V₃, V₄], and `nonlinear_strain` → (internal
+/// force, tangent) with each of the three effects (`AXIAL_FORCE`, `FORESHORTENING`, `QUARTIC`)
+/// switched by a const generic; with all three on, the force is ∂(V₃ + V₄)/∂s and the
+/// tangent its Hessian.
+pub fn nonlinear_fns(element: &Element) -> (TokenStream, OpCount) {
+    let nl = &element.nonlinear;
+    let n = element.dofs.len();
+    let dim = Literal::usize_unsuffixed(n);
+    let qs: Vec<Ident> = (1..=n).map(|i| format_ident!("q{}", i)).collect();
+    let unpack = quote!(let [#(#qs),*] = *q;);
+
+    let energy = Matrix::column(vec![nl.cubic_energy.clone(), nl.quartic_energy.clone()]);
+    let p = program(&[&energy]);
+    let energy_lets = lets(&p.lets);
+    let energy_out: Vec<TokenStream> = p.entries[0]
+        .iter()
+        .map(|row| row[0].as_ref().map_or(quote!(0.0), |e| expr(&e.expr())))
+        .collect();
+    let energy_doc = format!(
+        " The next-order strain energy [V3, V4] of the `{}` element at the element DOFs `q` (element frame): \
+         V3 = EA/2 int u' (w')^2 dx (cubic), V4 = EA/8 int (w')^4 dx (quartic), from eps = u' + (w')^2/2. \
+         Exact formula: object `V3_V4` of `ked derive`. Cost: {} multiplications, {} additions.",
+        element.name(),
+        p.ops.multiplications,
+        p.ops.additions
+    );
+
+    let flags = ["AXIAL_FORCE", "FORESHORTENING", "QUARTIC"];
+    let forces = [&nl.axial_force, &nl.foreshortening, &nl.quartic];
+    let tangents = [&nl.axial_force_tangent, &nl.foreshortening_tangent, &nl.quartic_tangent];
+    let mats: Vec<&Matrix> = forces.iter().chain(tangents.iter()).copied().collect();
+    let p = program(&mats);
+    let (body_lets, ops) = (lets(&p.lets), p.ops);
+    let out_force = format_ident!("force");
+    let out_tangent = format_ident!("tangent");
+    let mut assigns = Vec::new();
+    for (o, out) in [(0, &out_force), (3, &out_tangent)] {
+        let (rows, cols) = (mats[o].rows(), mats[o].cols());
+        for (i, j) in (0..rows).flat_map(|i| (0..cols).map(move |j| (i, j))) {
+            let terms: Vec<(Ident, TokenStream)> = (0..3)
+                .filter_map(|k| Some((format_ident!("{}", flags[k]), expr(&p.entries[o + k][i][j].as_ref()?.expr()))))
+                .collect();
+            match terms.as_slice() {
+                [] => {}
+                // A lone term: assigned only when its flag is on (the output starts at zero).
+                [(f, v)] => {
+                    let a = assign(o == 0, out, i, j, v.clone());
+                    assigns.push(quote!(if #f { #a }));
+                }
+                _ => {
+                    let sum = terms.iter().map(|(f, v)| quote!((if #f { #v } else { 0.0 })));
+                    assigns.push(assign(o == 0, out, i, j, quote!(#(#sum)+*)));
+                }
+            }
+        }
+    }
+    let doc = format!(
+        " Internal force and tangent stiffness of the next-order strain terms of the `{}` element at the element DOFs `q` \
+         (element frame, DOFs ordered {}), to be added to the linear K s and K: \
+         `AXIAL_FORCE`: EA int u' w' N_w'^T dx, the geometric stiffness of the element's own axial force EA u' (its w-w tangent is `geometric_stiffness` with p0 + p1 x + p2 x^2 = EA u'); \
+         `FORESHORTENING`: EA/2 int (w')^2 N_u'^T dx, the pull of the bending on the chord; \
+         `QUARTIC`: EA/2 int (w')^3 N_w'^T dx. Each tangent is the exact Jacobian of its force; with all three on, \
+         the force is the gradient of V3 + V4 (`nonlinear_strain_energy`) and the tangent its symmetric Hessian. \
+         Exact formulas: objects `f_axial_force`, `f_foreshortening`, `f_quartic`, `K_axial_force`, `K_foreshortening`, `K_quartic` of `ked derive`. \
+         Cost with every flag on: {} nonzero entries ({} distinct up to sign), {} multiplications, {} additions (and one per summed term), {} divisions.",
+        element.name(),
+        element.dofs.iter().map(|d| d.label()).collect::<Vec<_>>().join(", "),
+        ops.nonzeros,
+        ops.distinct,
+        ops.multiplications,
+        ops.additions,
+        ops.divisions
+    );
+    let tokens = quote! {
+        #[doc = #energy_doc]
+        #[inline]
+        #[must_use]
+        pub fn nonlinear_strain_energy(l: f64, ea: f64, q: &[f64; #dim]) -> [f64; 2] {
+            #unpack
+            #(#energy_lets)*
+            [#(#energy_out),*]
+        }
+        #[doc = #doc]
+        #[inline]
+        #[must_use]
+        #[allow(clippy::type_complexity, non_snake_case)]
+        pub fn nonlinear_strain<const AXIAL_FORCE: bool, const FORESHORTENING: bool, const QUARTIC: bool>(
+            l: f64, ea: f64, q: &[f64; #dim],
+        ) -> ([f64; #dim], [[f64; #dim]; #dim]) {
+            #unpack
+            #(#body_lets)*
+            let mut force = [0.0; #dim];
+            let mut tangent = [[0.0; #dim]; #dim];
+            #(#assigns)*
+            (force, tangent)
+        }
+    };
+    (tokens, ops)
 }
