@@ -14,7 +14,7 @@
 //!
 //! - **axial force** (the w-DOF rows of ∂V₃/∂s): EA ∫ u′ w′ N_w′ᵀ dx, the geometric
 //!   stiffness of the element's own elastic axial force N = EA u′ acting on the slope; its
-//!   w–w tangent is [K_G] with P(x) = EA u′(x), checked against the rigid-body K_G;
+//!   w–w tangent is [K_G] (the linear theory's geometric stiffness) at P(x) = EA u′(x), checked;
 //! - **foreshortening** (the u-DOF rows of ∂V₃/∂s): ½ EA ∫ w′² N_u′ᵀ dx, the pull that bending
 //!   puts on the chord (a bent link is shorter between its ends);
 //! - **quartic** (∂V₄/∂s): ½ EA ∫ w′³ N_w′ᵀ dx, the stiffening of large slopes.

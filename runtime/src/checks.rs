@@ -143,17 +143,28 @@ pub fn pre_run_warnings(scene: &crate::scene::Scene) -> Vec<String> {
     warnings
 }
 
+/// The elastic deflection / link length up to which ked's linear model with geometric
+/// stiffness stays within 1 % of a geometrically exact model's peak strain: measured against
+/// the Exudyn reference of the bundled four-bar (`tools/reference/results/compare-ked1.md`,
+/// the 1 % crossing interpolated between 0.25 % and 0.91 % deflection, the smaller of the two
+/// damping ratios; the test `reference_agreement` derives it from that table). The default of
+/// `limits.deflection_fraction`, the small-deformation warning's threshold.
+pub const LINEAR_MODEL_DEFLECTION: f64 = 0.0029;
+
 /// Warnings of a finished run, for the binary and library users alike: the spin against the
 /// first bending frequency ([`spin_warnings`]), an elastic deflection beyond the scene's
-/// `limits.deflection_fraction`, a strain beyond the material's yield strain.
+/// `limits.deflection_fraction` ([`LINEAR_MODEL_DEFLECTION`] by default), a strain beyond the
+/// material's yield strain.
 pub fn run_warnings(scene: &crate::scene::Scene, sys: &System, result: &crate::simulate::RunResult) -> Vec<String> {
     let mut warnings = spin_warnings(sys, scene.drive.speed.0);
     let max_defl = result.samples.iter().map(|s| s.deflection_ratio).fold(0.0, f64::max);
     if max_defl > scene.limits.deflection_fraction {
         warnings.push(format!(
-            "the elastic deflection reaches {:.2} % of a link's length (limit {:.2} %): the linear theory assumes small deformations",
+            "the elastic deflection reaches {:.2} % of a link's length (limit {:.2} %): the linear theory assumes small deformations \
+             (against a geometrically exact model of the bundled four-bar ked's strains with geometric stiffness stay within 1 % up to {:.2} %, 7 % at 0.9 %, 38 % at 4 %)",
             100.0 * max_defl,
-            100.0 * scene.limits.deflection_fraction
+            100.0 * scene.limits.deflection_fraction,
+            100.0 * LINEAR_MODEL_DEFLECTION
         ));
     }
     if let Some(yield_strain) = scene.material.yield_strain {

@@ -603,13 +603,14 @@ pub enum Start {
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Limits {
-    /// Warn when a deflection exceeds this fraction of its link's length.
+    /// Warn when a deflection exceeds this fraction of its link's length (by default the
+    /// measured [`crate::checks::LINEAR_MODEL_DEFLECTION`]).
     #[serde(default = "deflection_fraction")]
     pub deflection_fraction: f64,
 }
 
 fn deflection_fraction() -> f64 {
-    0.01
+    crate::checks::LINEAR_MODEL_DEFLECTION
 }
 
 impl Default for Limits {
