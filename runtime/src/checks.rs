@@ -43,13 +43,7 @@ pub fn pre_run_warnings(scene: &crate::scene::Scene) -> Vec<String> {
     warnings
 }
 
-/// The elastic deflection / link length up to which ked's linear model with geometric
-/// stiffness stays within 1 % of a geometrically exact model's peak strain: measured against
-/// the Exudyn reference of the bundled four-bar (`tools/reference/results/compare-ked1.md`,
-/// the 1 % crossing interpolated between 0.25 % and 0.91 % deflection, the smaller of the two
-/// damping ratios; the test `reference_agreement` derives it from that table). The default of
-/// `limits.deflection_fraction`, the small-deformation warning's threshold.
-pub const LINEAR_MODEL_DEFLECTION: f64 = 0.0029;
+pub use crate::scene::LINEAR_MODEL_DEFLECTION;
 
 /// Warnings of a finished run, for the binary and library users alike: the spin against the
 /// first bending frequency ([`spin_warnings`]), an elastic deflection beyond the scene's

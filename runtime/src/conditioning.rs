@@ -160,7 +160,7 @@ fn lumped_mass_ratios(scene: &Scene, sys: &System) -> Vec<String> {
             .links
             .iter()
             .enumerate()
-            .filter(|(j, _)| joint_touches(model, lm.joint, *j, lm.link_end.0))
+            .filter(|(j, _)| joint_touches(model, lm.joint, *j, lm.at.0))
             .map(|(_, l)| l.mass_per_length * l.length)
             .sum();
         let ratio = lm.mass / links;

@@ -604,13 +604,21 @@ pub enum Start {
 #[serde(deny_unknown_fields)]
 pub struct Limits {
     /// Warn when a deflection exceeds this fraction of its link's length (by default the
-    /// measured [`crate::checks::LINEAR_MODEL_DEFLECTION`]).
+    /// measured [`LINEAR_MODEL_DEFLECTION`]).
     #[serde(default = "deflection_fraction")]
     pub deflection_fraction: f64,
 }
 
+/// The elastic deflection / link length up to which ked's linear model with geometric
+/// stiffness stays within 1 % of a geometrically exact model's peak strain: measured against
+/// the Exudyn reference of the bundled four-bar (`tools/reference/results/compare-ked1.md`,
+/// the 1 % crossing interpolated between 0.25 % and 0.91 % deflection, the smaller of the two
+/// damping ratios; the test `reference_agreement` derives it from that table). The default of
+/// `limits.deflection_fraction`, the small-deformation warning's threshold.
+pub const LINEAR_MODEL_DEFLECTION: f64 = 0.0029;
+
 fn deflection_fraction() -> f64 {
-    crate::checks::LINEAR_MODEL_DEFLECTION
+    LINEAR_MODEL_DEFLECTION
 }
 
 impl Default for Limits {
