@@ -7,7 +7,12 @@
 //! generalised to n elements per link). Ground pins fix (U, V); pinned ends carry no moment,
 //! so w'' = 0 there (Fig. 22); the crank root follows the drive mode.
 
+use std::sync::Arc;
+
 use nalgebra::{DMatrix, DVector};
+
+use crate::integrators::sparse::Pattern;
+use crate::integrators::SparseMatrices;
 
 use crate::kinematics::{AnyMechanism, CrankState, LinkState, Mechanism};
 use crate::scene::{DriveMode, Scene};
@@ -378,11 +383,12 @@ impl Model {
     }
 
     /// Assembles M, C, K and f in global axes at one rigid configuration into `out`
-    /// (overwritten).
+    /// (overwritten): dense [`Assembled`] or sparse [`SparseAssembled`], the same sums in the
+    /// same order either way.
     ///
     /// Each effect is its own kernel, called only when the effect is on for the element's
     /// link; a disabled effect costs nothing but its test.
-    pub fn assemble(&self, states: &[LinkState], terms: &Terms, out: &mut Assembled) {
+    pub fn assemble(&self, states: &[LinkState], terms: &Terms, out: &mut impl Scatter) {
         out.clear();
         let axial = if self.links.iter().any(|l| l.effects.resolve(terms).geometric_stiffness) {
             let masses = crate::axial_force::link_masses(self, terms.lumped_masses);
@@ -394,7 +400,7 @@ impl Model {
         } else {
             Vec::new()
         };
-        for el in &self.elements {
+        for (index, el) in self.elements.iter().enumerate() {
             let link = &self.links[el.link];
             let terms = &link.effects.resolve(terms);
             let st = &states[el.link];
@@ -423,14 +429,12 @@ impl Model {
                     let [p0, p1, p2] = crate::axial_force::shifted(&axial[el.link], el.start);
                     add_scaled(&mut stiff, &kern::geometric_stiffness_global(l, p0, p1, p2, c, s), 1.0);
                 }
-                scatter(&mut out.mass, &el.free, &mass);
-                scatter(&mut out.damping, &el.free, &damp);
-                scatter(&mut out.stiffness, &el.free, &stiff);
+                out.add_element(index, &el.free, [&mass, &damp, &stiff]);
                 if terms.rigid_body_load {
-                    scatter_vec(&mut out.force, &el.free, &load);
+                    scatter_vec(out.force(), &el.free, &load);
                 }
                 if let Some([gx, gy]) = terms.gravity {
-                    scatter_vec(&mut out.force, &el.free, &kern::gravity_load_global(l, m, gx, gy, c, s));
+                    scatter_vec(out.force(), &el.free, &kern::gravity_load_global(l, m, gx, gy, c, s));
                 }
             });
         }
@@ -441,24 +445,32 @@ impl Model {
                 let acc = st.point(st.length).acc;
                 for (axis, dof) in lm.dofs.iter().enumerate() {
                     if let Some(d) = *dof {
-                        out.mass[(d, d)] += lm.mass;
+                        out.add_diagonal(Part::Mass, d, lm.mass);
                         if terms.rayleigh.0 != 0.0 {
-                            out.damping[(d, d)] += terms.rayleigh.0 * lm.mass;
+                            out.add_diagonal(Part::Damping, d, terms.rayleigh.0 * lm.mass);
                         }
                         if terms.rigid_body_load {
-                            out.force[d] -= lm.mass * acc[axis];
+                            out.force()[d] -= lm.mass * acc[axis];
                         }
                         if let Some(g) = terms.gravity {
-                            out.force[d] += lm.mass * g[axis];
+                            out.force()[d] += lm.mass * g[axis];
                         }
                     }
                 }
             }
         }
         if let (Some(d), Some((k, j))) = (self.drive_dof, self.drive_spring) {
-            out.stiffness[(d, d)] += k;
-            out.mass[(d, d)] += j;
+            out.add_diagonal(Part::Stiffness, d, k);
+            out.add_diagonal(Part::Mass, d, j);
         }
+    }
+
+    /// The sparsity pattern of the assembled matrices (every element couples its free DOFs)
+    /// and where each element's blocks go in it, for [`SparseAssembled`].
+    pub fn sparse_layout(&self) -> Result<SparseLayout, String> {
+        let blocks: Vec<Vec<usize>> = self.elements.iter().map(|el| el.free.iter().map(|&(_, g)| g).collect()).collect();
+        let (pattern, positions) = Pattern::from_blocks(self.dofs, &blocks)?;
+        Ok(SparseLayout { pattern, positions })
     }
 
     /// The global DOF values of one element (zeros where fixed), in kernel order.
@@ -535,6 +547,97 @@ impl Joint {
         match self {
             Joint::Ground(n) | Joint::Fixed(n) | Joint::Slider(n) | Joint::Moving(n) | Joint::Free(n) => n,
         }
+    }
+}
+
+/// Which of the assembled matrices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    Mass,
+    Damping,
+    Stiffness,
+}
+
+/// Where [`Model::assemble`] adds what it assembles.
+pub trait Scatter {
+    /// Sets every matrix and the force to zero.
+    fn clear(&mut self);
+    /// Adds element `element`'s blocks of M, C and K at its free DOFs.
+    fn add_element<const N: usize>(&mut self, element: usize, free: &[(usize, usize)], blocks: [&[[f64; N]; N]; 3]);
+    /// Adds `value` at (dof, dof) of one matrix.
+    fn add_diagonal(&mut self, part: Part, dof: usize, value: f64);
+    fn force(&mut self) -> &mut DVector<f64>;
+}
+
+impl Scatter for Assembled {
+    fn clear(&mut self) {
+        Assembled::clear(self);
+    }
+    fn add_element<const N: usize>(&mut self, _element: usize, free: &[(usize, usize)], [m, c, k]: [&[[f64; N]; N]; 3]) {
+        scatter(&mut self.mass, free, m);
+        scatter(&mut self.damping, free, c);
+        scatter(&mut self.stiffness, free, k);
+    }
+    fn add_diagonal(&mut self, part: Part, dof: usize, value: f64) {
+        let m = match part {
+            Part::Mass => &mut self.mass,
+            Part::Damping => &mut self.damping,
+            Part::Stiffness => &mut self.stiffness,
+        };
+        m[(dof, dof)] += value;
+    }
+    fn force(&mut self) -> &mut DVector<f64> {
+        &mut self.force
+    }
+}
+
+/// The sparsity pattern of a model's matrices and, per element, the value position of each
+/// entry of its blocks (column-major over its free DOFs), from [`Model::sparse_layout`].
+#[derive(Clone, Debug)]
+pub struct SparseLayout {
+    pub pattern: Arc<Pattern>,
+    pub positions: Vec<Vec<usize>>,
+}
+
+/// Sparse matrices being assembled: M, C, K on a model's [`SparseLayout`] and f.
+pub struct SparseAssembled<'a> {
+    pub layout: &'a SparseLayout,
+    pub matrices: &'a mut SparseMatrices,
+    pub force: &'a mut DVector<f64>,
+}
+
+impl Scatter for SparseAssembled<'_> {
+    fn clear(&mut self) {
+        for m in [&mut self.matrices.mass, &mut self.matrices.damping, &mut self.matrices.stiffness] {
+            m.values.fill(0.0);
+        }
+        self.force.fill(0.0);
+    }
+    fn add_element<const N: usize>(&mut self, element: usize, free: &[(usize, usize)], [m, c, k]: [&[[f64; N]; N]; 3]) {
+        let positions = &self.layout.positions[element];
+        let SparseMatrices { mass, damping, stiffness } = &mut *self.matrices;
+        // The order of the dense scatter: column by column, so every entry is the same sum.
+        let mut p = positions.iter();
+        for &(j, _) in free {
+            for &(i, _) in free {
+                let at = *p.next().expect("a position per entry");
+                mass.values[at] += m[i][j];
+                damping.values[at] += c[i][j];
+                stiffness.values[at] += k[i][j];
+            }
+        }
+    }
+    fn add_diagonal(&mut self, part: Part, dof: usize, value: f64) {
+        let m = match part {
+            Part::Mass => &mut self.matrices.mass,
+            Part::Damping => &mut self.matrices.damping,
+            Part::Stiffness => &mut self.matrices.stiffness,
+        };
+        let at = m.pattern.diagonal(dof);
+        m.values[at] += value;
+    }
+    fn force(&mut self) -> &mut DVector<f64> {
+        self.force
     }
 }
 

@@ -136,6 +136,9 @@ impl<M: PeriodicModel> Dynamics for Recording<'_, M> {
     fn dofs(&self) -> usize {
         self.model.dofs()
     }
+    fn sparsity(&self) -> Option<std::sync::Arc<crate::integrators::sparse::Pattern>> {
+        self.model.sparsity()
+    }
     fn evaluate(&mut self, t: f64, sys: &mut crate::integrators::LinearSystem) -> Result<(), IntegratorError> {
         self.model.evaluate(t, sys)?;
         if self.keep {
@@ -171,14 +174,14 @@ impl Dynamics for Replay<'_> {
     fn dofs(&self) -> usize {
         self.sys.dofs()
     }
+    fn sparsity(&self) -> Option<std::sync::Arc<crate::integrators::sparse::Pattern>> {
+        self.sys.sparsity()
+    }
     fn evaluate(&mut self, t: f64, sys: &mut crate::integrators::LinearSystem) -> Result<(), IntegratorError> {
         match self.log.get(self.next) {
             Some((bits, recorded)) if *bits == t.to_bits() => {
                 self.next += 1;
-                sys.mass.copy_from(&recorded.mass);
-                sys.damping.copy_from(&recorded.damping);
-                sys.stiffness.copy_from(&recorded.stiffness);
-                sys.force.copy_from(&recorded.force);
+                sys.copy_from(recorded);
                 Ok(())
             }
             _ => {
@@ -594,7 +597,8 @@ pub fn shoot(
     let mut z = DVector::zeros(m);
     let mut closures = Vec::new();
     let mut stats = StepStats::default();
-    let bytes = 8 * (steps + 2) * (3 * n * n + n);
+    let entries = sys.sparsity().map_or(n * n, |p| p.nnz());
+    let bytes = 8 * (steps + 2) * (3 * entries + n);
     for iteration in 1..=MAX_NEWTON_ITERATIONS {
         let mut recording = Recording {
             model: &mut *sys,

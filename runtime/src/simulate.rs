@@ -5,7 +5,7 @@ use std::f64::consts::TAU;
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::assembly::{Assembled, Model, Terms};
+use crate::assembly::{Assembled, Model, SparseAssembled, SparseLayout, Terms};
 use crate::constraints::{Constraints, Reduction, REPIVOT_RATIO};
 use crate::integrators::{ConditionNumbers, Dynamics, Integrator, IntegratorError, LinearSystem, State, StepStats};
 use crate::kinematics::{
@@ -150,7 +150,15 @@ pub struct System {
     tmp: DMatrix<f64>,
     /// Number of times the reduction chose new dependent DOFs.
     pub repivots: usize,
+    /// The sparse layout when the implicit integrators are to assemble and factor sparse.
+    sparse: Option<SparseLayout>,
 }
+
+/// From this many unknowns on, a model without eliminated constraints is assembled and
+/// factored sparse (`crate::integrators::sparse`); below it the dense LU is faster. Measured
+/// with `cargo bench --bench sparse_scaling` on the thesis four-bar (README, "Cost per
+/// revolution"): see there.
+pub const SPARSE_MIN_DOFS: usize = 40;
 
 impl System {
     /// Builds the model of a scene after [`Scene::validate`] (a scene built in code gets the
@@ -191,7 +199,13 @@ impl System {
             Some(Reduction::new(&constraints, n, &states).map_err(RunError::Model)?)
         };
         let nr = reduction.as_ref().map_or(n, |r| r.independent.len());
+        let sparse = if reduction.is_none() && n >= SPARSE_MIN_DOFS {
+            Some(model.sparse_layout().map_err(RunError::Model)?)
+        } else {
+            None
+        };
         Ok(System {
+            sparse,
             assembled: Assembled::new(n),
             tmp: DMatrix::zeros(n, nr),
             model,
@@ -201,6 +215,23 @@ impl System {
             reduction,
             repivots: 0,
         })
+    }
+
+    /// Chooses the sparse (`true`) or the dense linear algebra for the implicit integrators,
+    /// whatever the number of unknowns; the sparse one needs a model without eliminated
+    /// constraints (the elimination [T] is dense).
+    pub fn use_sparse(&mut self, sparse: bool) -> Result<(), RunError> {
+        self.sparse = match (sparse, &self.reduction) {
+            (false, _) => None,
+            (true, None) => Some(self.model.sparse_layout().map_err(RunError::Model)?),
+            (true, Some(_)) => return Err(RunError::Model("the sparse linear algebra needs a model without eliminated constraints".into())),
+        };
+        Ok(())
+    }
+
+    /// Whether the implicit integrators assemble and factor sparse.
+    pub fn is_sparse(&self) -> bool {
+        self.sparse.is_some()
     }
 
     /// The rigid motion at time t.
@@ -282,9 +313,21 @@ impl Dynamics for System {
         self.reduction.as_ref().map_or(self.model.dofs, |r| r.independent.len())
     }
 
+    fn sparsity(&self) -> Option<std::sync::Arc<crate::integrators::sparse::Pattern>> {
+        self.sparse.as_ref().map(|l| l.pattern.clone())
+    }
+
     fn evaluate(&mut self, t: f64, sys: &mut LinearSystem) -> Result<(), IntegratorError> {
         let model_err = |message: String| IntegratorError::Model { time: t, message };
         let states = self.model.mechanism.solve(self.drive.crank(t)).map_err(|e| model_err(e.to_string()))?;
+        if let LinearSystem {
+            sparse: Some(matrices), force, ..
+        } = sys
+        {
+            let layout = self.sparse.as_ref().ok_or_else(|| model_err("a sparse system given to a dense model".into()))?;
+            self.model.assemble(&states, &self.terms, &mut SparseAssembled { layout, matrices, force });
+            return Ok(());
+        }
         self.model.assemble(&states, &self.terms, &mut self.assembled);
         let a = &self.assembled;
         match &mut self.reduction {
@@ -677,5 +720,44 @@ mod tests {
         let late = result.changes[40..].iter().cloned().fold(0.0, f64::max);
         assert!(late < 2e-12, "revolutions 41 to 60 change by up to {late:e}");
         assert!(result.drift < scene.run.steady_tolerance);
+    }
+
+    /// The sparse and the dense linear algebra integrate the same motion: the thesis
+    /// four-bar with 16 quintic elements per link (131 DOFs), one revolution of its Newmark
+    /// steps from rest. The assembled matrices are the same sums in the same order (bitwise
+    /// equal); only the LUs differ (pivot order, fill-reducing ordering), so the states agree
+    /// to round-off amplified by the condition of the effective matrix (equilibrated κ₁
+    /// about 1e3 here) and by the lightly damped response over 2250 steps. Tolerance 1e-9
+    /// of the largest DOF over the revolution.
+    #[test]
+    fn sparse_and_dense_paths_agree_on_a_fine_mesh() {
+        let text = include_str!("../scenes/hossne-fourbar.toml").replace("elements_per_link = 1", "elements_per_link = 16");
+        let scene = Scene::parse(&text, "hossne-fourbar.toml").unwrap();
+        let revolution = |sparse: bool| {
+            let mut sys = System::new(&scene).unwrap();
+            sys.use_sparse(sparse).unwrap();
+            assert_eq!(sys.is_sparse(), sparse);
+            let n = sys.dofs();
+            let mut integ = integrator(&scene.integrator, n);
+            let mut state = State::new(0.0, DVector::zeros(n), DVector::zeros(n));
+            integ.start(&mut sys, &mut state).unwrap();
+            let steps = 2250;
+            let dt = TAU / sys.drive.speed() / steps as f64;
+            let mut xs = Vec::with_capacity(steps);
+            for step in 0..steps {
+                integ.advance(&mut sys, &mut state, dt).unwrap();
+                state.t = (step + 1) as f64 * dt;
+                xs.push(state.x.clone());
+            }
+            (xs, integ.condition_numbers().expect("factored"))
+        };
+        let (dense, cd) = revolution(false);
+        let (sparse, cs) = revolution(true);
+        assert!(dense[0].len() > 120, "a fine mesh: {} DOFs", dense[0].len());
+        let scale = dense.iter().map(|x| x.amax()).fold(0.0, f64::max);
+        let diff = dense.iter().zip(&sparse).map(|(d, s)| (d - s).amax()).fold(0.0, f64::max);
+        assert!(scale > 0.0 && diff <= 1e-9 * scale, "sparse against dense: {diff:e} of {scale:e}");
+        // Both estimate the same matrix's condition with the same estimator.
+        assert!((cs.equilibrated / cd.equilibrated - 1.0).abs() < 1e-3, "{cs:?} against {cd:?}");
     }
 }

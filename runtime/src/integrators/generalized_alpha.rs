@@ -36,12 +36,17 @@
 //! no new factorisation; any change, in the model or in h, refactors. This needs nothing from
 //! the model and cannot be fooled by it.
 //!
+//! **Sparse.** For a model that gives a sparsity pattern ([`Dynamics::sparsity`]) the
+//! matrices are kept on it and S is factored by the sparse LU (`super::sparse`): the same
+//! step, with the cost of a step linear in the number of unknowns instead of cubic.
+//!
 //! `state.a` after a step is the algorithmic acceleration a_{n+1}; for α_m ≠ α_f it does not
 //! satisfy the equation of motion at t_{n+1} (for Newmark it does).
 
 use nalgebra::{DMatrix, DVector};
 
-use super::lu::{CachedLu, ConditionNumbers};
+use super::lu::ConditionNumbers;
+use super::solver::{FactorError, Solver};
 use super::{all_finite, check_dimensions, consistent_acceleration};
 use super::{Block, Dynamics, Integrator, IntegratorError, LinearSystem, State, StepStats};
 
@@ -97,8 +102,8 @@ pub struct GeneralizedAlpha {
     params: AlphaParameters,
     name: &'static str,
     sys: LinearSystem,
-    effective: DMatrix<f64>,
-    lu: CachedLu,
+    /// The factorisation of the effective matrix (of M at a start), dense or sparse as `sys`.
+    lu: Solver,
     /// x̃ = x_{n+1−α_f} less its a_{n+1} part, then x_{n+1}.
     x: DVector<f64>,
     /// ṽ likewise, then v_{n+1}.
@@ -121,12 +126,12 @@ impl GeneralizedAlpha {
     }
 
     pub(crate) fn named(n: usize, params: AlphaParameters, name: &'static str) -> Self {
+        let sys = LinearSystem::zeros(n);
         GeneralizedAlpha {
             params,
             name,
-            sys: LinearSystem::zeros(n),
-            effective: DMatrix::zeros(n, n),
-            lu: CachedLu::new(n),
+            lu: Solver::for_system(&sys),
+            sys,
             x: DVector::zeros(n),
             v: DVector::zeros(n),
             a: DVector::zeros(n),
@@ -141,20 +146,20 @@ impl GeneralizedAlpha {
     /// Estimated 1-norm condition number of the effective matrix S of the last step (of M
     /// right after `start`); `None` before any factorisation.
     pub fn condition_number(&mut self) -> Option<f64> {
-        self.lu.condition_number()
+        self.lu.condition_numbers().map(|c| c.assembled)
     }
 
     /// The consistent accelerations of every column of `block` at time `t`,
     /// a = M⁻¹(F − C v − K x): what [`Integrator::start`] does for one state.
     pub fn start_block(&mut self, dynamics: &mut dyn Dynamics, t: f64, block: &mut Block) -> Result<(), IntegratorError> {
-        self.resize(dynamics.dofs());
+        self.configure(dynamics);
         assert_eq!(block.x.nrows(), self.sys.dofs(), "block of the wrong size");
         self.started = false;
         dynamics.evaluate(t, &mut self.sys)?;
         if !self.sys.is_finite() || !block_finite(block) {
             return Err(IntegratorError::NonFinite { time: t });
         }
-        self.lu.factor(&self.sys.mass).map_err(|_| IntegratorError::Singular { time: t })?;
+        self.lu.factor_mass(&self.sys).map_err(|_| IntegratorError::Singular { time: t })?;
         let [r, _, _] = &mut block.work;
         let mut r = std::mem::take(r);
         block.residual(&self.sys, &block.x, &block.v, &mut r);
@@ -172,23 +177,10 @@ impl GeneralizedAlpha {
         let AlphaParameters { alpha_m, alpha_f, beta, gamma } = self.params;
         dynamics.evaluate(t_star, &mut self.sys)?;
         let (cm, cc, ck) = (1.0 - alpha_m, (1.0 - alpha_f) * gamma * h, (1.0 - alpha_f) * beta * h * h);
-        let LinearSystem { mass, damping, stiffness, .. } = &self.sys;
-        let mut finite = true;
-        for (((s, m), c), k) in self
-            .effective
-            .as_mut_slice()
-            .iter_mut()
-            .zip(mass.as_slice())
-            .zip(damping.as_slice())
-            .zip(stiffness.as_slice())
-        {
-            *s = cm * m + cc * c + ck * k;
-            finite &= s.is_finite();
-        }
-        if !finite {
-            return Err(IntegratorError::NonFinite { time: t_star });
-        }
-        self.lu.factor(&self.effective).map_err(|_| IntegratorError::Singular { time: t_star })
+        self.lu.factor_combination(&self.sys, cm, cc, ck).map_err(|e| match e {
+            FactorError::NonFinite => IntegratorError::NonFinite { time: t_star },
+            FactorError::Singular => IntegratorError::Singular { time: t_star },
+        })
     }
 
     /// Advances every column of `block` from `t` by one step `dt`, with the same evaluation
@@ -211,7 +203,10 @@ impl GeneralizedAlpha {
         // S a_{n+1} = F − α_m M a − C ṽ − K x̃
         block.residual(&self.sys, &xt, &vt, &mut r);
         if alpha_m != 0.0 {
-            r.gemm(-alpha_m, &self.sys.mass, &block.a, 1.0);
+            match &self.sys.sparse {
+                None => r.gemm(-alpha_m, &self.sys.mass, &block.a, 1.0),
+                Some(sp) => sp.mass.gemm(&mut r, -alpha_m, &block.a, 1.0),
+            }
         }
         self.lu.solve_columns_in_place(&mut r);
         // x_{n+1} = x + h v + h²((½ − β) a + β a_{n+1}),  v_{n+1} = v + h((1 − γ) a + γ a_{n+1})
@@ -228,9 +223,15 @@ impl GeneralizedAlpha {
         Ok(())
     }
 
-    fn resize(&mut self, n: usize) {
-        if self.sys.dofs() != n {
-            *self = Self::named(n, self.params, self.name);
+    /// Storage for the systems of `dynamics`: its size, dense or on its sparsity pattern.
+    fn configure(&mut self, dynamics: &dyn Dynamics) {
+        if !self.sys.fits(dynamics) {
+            let n = dynamics.dofs();
+            self.sys = LinearSystem::for_dynamics(dynamics);
+            self.lu = Solver::for_system(&self.sys);
+            self.x = DVector::zeros(n);
+            self.v = DVector::zeros(n);
+            self.a = DVector::zeros(n);
         }
     }
 }
@@ -242,7 +243,7 @@ impl Integrator for GeneralizedAlpha {
 
     /// Computes the consistent a₀ = M⁻¹(f − C v − K x) at `state.t`.
     fn start(&mut self, dynamics: &mut dyn Dynamics, state: &mut State) -> Result<(), IntegratorError> {
-        self.resize(dynamics.dofs());
+        self.configure(dynamics);
         check_dimensions(dynamics, state, self.sys.dofs());
         self.started = false;
         consistent_acceleration(dynamics, state, &mut self.sys, &mut self.lu, &mut self.a)?;
@@ -274,7 +275,7 @@ impl Integrator for GeneralizedAlpha {
         // S a_{n+1} = f − α_m M a − C ṽ − K x̃
         self.sys.residual(&self.x, &self.v, &mut self.a);
         if alpha_m != 0.0 {
-            self.a.gemv(-alpha_m, &self.sys.mass, a, 1.0);
+            self.sys.add_mass_times(-alpha_m, a, &mut self.a);
         }
         self.lu.solve_in_place(&mut self.a);
 

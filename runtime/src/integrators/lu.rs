@@ -345,39 +345,7 @@ impl Lu {
             return 1.0;
         }
         let [mut x, mut z] = std::mem::take(&mut self.work);
-        let sign = |v: f64| if v >= 0.0 { 1.0 } else { -1.0 };
-        let mut estimate = 0.0_f64;
-        x.fill(1.0 / n as f64);
-        let mut last_j = usize::MAX;
-        for iteration in 0..5 {
-            solve(self, &mut x, false); // x ← A⁻¹ x
-            let norm = x.iter().map(|v| v.abs()).sum::<f64>();
-            if iteration > 0 && norm <= estimate {
-                break; // no gain: converged (or cycling)
-            }
-            estimate = norm;
-            for (zi, xi) in z.iter_mut().zip(x.iter()) {
-                *zi = sign(*xi);
-            }
-            solve(self, &mut z, true); // z ← A⁻ᵀ sign(A⁻¹x)
-            let j = z.iamax();
-            // Optimality test: ‖z‖∞ ≤ zᵀx at the current x (a vertex after the first pass).
-            let z_dot_x = if iteration == 0 { z.sum() / n as f64 } else { z[last_j] };
-            if j == last_j || z[j].abs() <= z_dot_x {
-                break;
-            }
-            last_j = j;
-            x.fill(0.0);
-            x[j] = 1.0;
-        }
-        // Higham's alternating-sign test vector.
-        for (i, xi) in x.iter_mut().enumerate() {
-            let magnitude = if n > 1 { 1.0 + i as f64 / (n - 1) as f64 } else { 1.0 };
-            *xi = if i % 2 == 0 { magnitude } else { -magnitude };
-        }
-        solve(self, &mut x, false);
-        let alternative = 2.0 * x.iter().map(|v| v.abs()).sum::<f64>() / (3.0 * n as f64);
-        estimate = estimate.max(alternative);
+        let estimate = hager_inverse_norm1(n, &mut x, &mut z, |v: &mut DVector<f64>, transpose: bool| solve(self, v, transpose));
         self.work = [x, z];
         if estimate == 0.0 || !estimate.is_finite() || norm1 == 0.0 {
             0.0
@@ -390,6 +358,46 @@ impl Lu {
         assert!(self.valid, "solve with no valid LU factorisation");
         assert_eq!(b.len(), self.dim(), "right-hand side of the wrong length");
     }
+}
+
+/// An estimate of ‖A⁻¹‖₁ (a lower bound) by Hager's estimator as refined by Higham, given
+/// `solve(v, transpose)`: v ← A⁻¹ v (or A⁻ᵀ v); `x`, `z` are workspace of length n. See
+/// [`Lu::rcond`]; the sparse LU (`super::sparse`) estimates with it too.
+pub(crate) fn hager_inverse_norm1(n: usize, x: &mut DVector<f64>, z: &mut DVector<f64>, mut solve: impl FnMut(&mut DVector<f64>, bool)) -> f64 {
+    let sign = |v: f64| if v >= 0.0 { 1.0 } else { -1.0 };
+    let mut estimate = 0.0_f64;
+    x.fill(1.0 / n as f64);
+    let mut last_j = usize::MAX;
+    for iteration in 0..5 {
+        solve(x, false); // x ← A⁻¹ x
+        let norm = x.iter().map(|v| v.abs()).sum::<f64>();
+        if iteration > 0 && norm <= estimate {
+            break; // no gain: converged (or cycling)
+        }
+        estimate = norm;
+        for (zi, xi) in z.iter_mut().zip(x.iter()) {
+            *zi = sign(*xi);
+        }
+        solve(z, true); // z ← A⁻ᵀ sign(A⁻¹x)
+        let j = z.iamax();
+        // Optimality test: ‖z‖∞ ≤ zᵀx at the current x (a vertex after the first pass).
+        let z_dot_x = if iteration == 0 { z.sum() / n as f64 } else { z[last_j] };
+        if j == last_j || z[j].abs() <= z_dot_x {
+            break;
+        }
+        last_j = j;
+        x.fill(0.0);
+        x[j] = 1.0;
+    }
+    // Higham's alternating-sign test vector.
+    for (i, xi) in x.iter_mut().enumerate() {
+        let magnitude = if n > 1 { 1.0 + i as f64 / (n - 1) as f64 } else { 1.0 };
+        *xi = if i % 2 == 0 { magnitude } else { -magnitude };
+    }
+    solve(x, false);
+    let alternative = 2.0 * x.iter().map(|v| v.abs()).sum::<f64>() / (3.0 * n as f64);
+    estimate = estimate.max(alternative);
+    estimate
 }
 
 /// An [`Lu`] that remembers the matrix it factored and, asked to factor the same matrix

@@ -13,7 +13,9 @@
 //! | [`GeneralizedAlpha`] (Chung & Hulbert 1993, ρ∞) | `generalized_alpha.rs` | 2 | unconditional, damps ωh → ∞ to ρ∞ | stiff axial DOFs |
 //! | [`RungeKutta`] (Dormand & Prince 1980 5(4); Verner 1978 6(5)) | `runge_kutta.rs` | 5, 6 | explicit, adaptive | non-stiff, accuracy control |
 //!
-//! All solve their linear systems with [`lu::Lu`] in preallocated storage: after
+//! All solve their linear systems with [`lu::Lu`] in preallocated storage, the implicit ones
+//! with the sparse LU of [`sparse`] instead when the model gives a sparsity pattern
+//! ([`Dynamics::sparsity`]; the [`LinearSystem`] then holds M, C, K on it): after
 //! [`Integrator::start`], [`Integrator::advance`] allocates nothing (a test counts).
 //!
 //! The contract between calls: `advance` continues from `state` as it was left by `start` or
@@ -21,12 +23,18 @@
 //! `(t, x, v)` (the algorithmic one, for generalized-α). To change the state or the model
 //! mid-run, call `start` again.
 
+use std::sync::Arc;
+
 use nalgebra::{DMatrix, DVector};
+
+use sparse::{Pattern, SparseMatrix};
 
 mod generalized_alpha;
 pub mod lu;
 mod newmark;
 pub mod runge_kutta;
+mod solver;
+pub mod sparse;
 #[cfg(test)]
 mod tests;
 
@@ -35,13 +43,23 @@ pub use lu::ConditionNumbers;
 pub use newmark::Newmark;
 pub use runge_kutta::{RungeKutta, RungeKuttaOptions, Tableau, DORMAND_PRINCE_54, VERNER_65};
 
-/// The matrices of the equations of motion at one instant, preallocated n×n.
+/// The matrices of the equations of motion at one instant, preallocated n×n: dense, or on
+/// a sparse pattern (`sparse`; the dense matrices are then 0×0).
 #[derive(Clone, Debug)]
 pub struct LinearSystem {
     pub mass: DMatrix<f64>,
     pub damping: DMatrix<f64>,
     pub stiffness: DMatrix<f64>,
     pub force: DVector<f64>,
+    pub sparse: Option<SparseMatrices>,
+}
+
+/// M, C and K on one sparse pattern.
+#[derive(Clone, Debug)]
+pub struct SparseMatrices {
+    pub mass: SparseMatrix,
+    pub damping: SparseMatrix,
+    pub stiffness: SparseMatrix,
 }
 
 impl LinearSystem {
@@ -51,7 +69,39 @@ impl LinearSystem {
             damping: DMatrix::zeros(n, n),
             stiffness: DMatrix::zeros(n, n),
             force: DVector::zeros(n),
+            sparse: None,
         }
+    }
+
+    /// Zero matrices on a sparse pattern.
+    pub fn sparse(pattern: &Arc<Pattern>) -> Self {
+        LinearSystem {
+            sparse: Some(SparseMatrices {
+                mass: SparseMatrix::zeros(pattern),
+                damping: SparseMatrix::zeros(pattern),
+                stiffness: SparseMatrix::zeros(pattern),
+            }),
+            force: DVector::zeros(pattern.dim()),
+            ..LinearSystem::zeros(0)
+        }
+    }
+
+    /// Storage for the systems of `dynamics`: on its sparsity pattern if it has one.
+    pub fn for_dynamics(dynamics: &dyn Dynamics) -> Self {
+        match dynamics.sparsity() {
+            Some(p) => LinearSystem::sparse(&p),
+            None => LinearSystem::zeros(dynamics.dofs()),
+        }
+    }
+
+    /// Whether this storage is the one [`for_dynamics`](Self::for_dynamics) gives.
+    fn fits(&self, dynamics: &dyn Dynamics) -> bool {
+        self.dofs() == dynamics.dofs()
+            && match (&self.sparse, dynamics.sparsity()) {
+                (None, None) => true,
+                (Some(s), Some(p)) => Arc::ptr_eq(&s.mass.pattern, &p),
+                _ => false,
+            }
     }
 
     /// The number of unknowns n.
@@ -62,13 +112,51 @@ impl LinearSystem {
     /// `out = f − C v − K x`, the force left for the inertia term (no allocation).
     pub fn residual(&self, x: &DVector<f64>, v: &DVector<f64>, out: &mut DVector<f64>) {
         out.copy_from(&self.force);
-        out.gemv(-1.0, &self.damping, v, 1.0);
-        out.gemv(-1.0, &self.stiffness, x, 1.0);
+        match &self.sparse {
+            None => {
+                out.gemv(-1.0, &self.damping, v, 1.0);
+                out.gemv(-1.0, &self.stiffness, x, 1.0);
+            }
+            Some(sp) => {
+                sp.damping.gemv(out.as_mut_slice(), -1.0, v.as_slice(), 1.0);
+                sp.stiffness.gemv(out.as_mut_slice(), -1.0, x.as_slice(), 1.0);
+            }
+        }
+    }
+
+    /// `out += α M a`.
+    pub fn add_mass_times(&self, alpha: f64, a: &DVector<f64>, out: &mut DVector<f64>) {
+        match &self.sparse {
+            None => out.gemv(alpha, &self.mass, a, 1.0),
+            Some(sp) => sp.mass.gemv(out.as_mut_slice(), alpha, a.as_slice(), 1.0),
+        }
+    }
+
+    /// Copies another system of the same storage into this one.
+    pub fn copy_from(&mut self, other: &LinearSystem) {
+        match (&mut self.sparse, &other.sparse) {
+            (None, None) => {
+                self.mass.copy_from(&other.mass);
+                self.damping.copy_from(&other.damping);
+                self.stiffness.copy_from(&other.stiffness);
+            }
+            (Some(a), Some(b)) => {
+                a.mass.values.copy_from_slice(&b.mass.values);
+                a.damping.values.copy_from_slice(&b.damping.values);
+                a.stiffness.values.copy_from_slice(&b.stiffness.values);
+            }
+            _ => panic!("copy between dense and sparse linear systems"),
+        }
+        self.force.copy_from(&other.force);
     }
 
     /// Whether every entry of M, C, K and f is finite.
     pub fn is_finite(&self) -> bool {
-        [&self.mass, &self.damping, &self.stiffness].iter().all(|m| all_finite(m.as_slice())) && all_finite(self.force.as_slice())
+        let matrices = match &self.sparse {
+            None => [&self.mass, &self.damping, &self.stiffness].iter().all(|m| all_finite(m.as_slice())),
+            Some(sp) => [&sp.mass, &sp.damping, &sp.stiffness].iter().all(|m| all_finite(&m.values)),
+        };
+        matrices && all_finite(self.force.as_slice())
     }
 }
 
@@ -101,8 +189,16 @@ impl Block {
 
     /// `r = F − C v − K x` for every column, F = f in the forced columns and 0 elsewhere.
     fn residual(&self, sys: &LinearSystem, x: &DMatrix<f64>, v: &DMatrix<f64>, r: &mut DMatrix<f64>) {
-        r.gemm(-1.0, &sys.damping, v, 0.0);
-        r.gemm(-1.0, &sys.stiffness, x, 1.0);
+        match &sys.sparse {
+            None => {
+                r.gemm(-1.0, &sys.damping, v, 0.0);
+                r.gemm(-1.0, &sys.stiffness, x, 1.0);
+            }
+            Some(sp) => {
+                sp.damping.gemm(r, -1.0, v, 0.0);
+                sp.stiffness.gemm(r, -1.0, x, 1.0);
+            }
+        }
         for j in 0..self.forced {
             r.column_mut(j).axpy(1.0, &sys.force, 1.0);
         }
@@ -113,8 +209,14 @@ impl Block {
 pub trait Dynamics {
     /// Number of unknowns.
     fn dofs(&self) -> usize;
-    /// Fills `sys` (already of size `dofs()`) with M, C, K and f at time `t`.
+    /// Fills `sys` (already of size `dofs()`, dense or on this model's pattern) with M, C, K
+    /// and f at time `t`.
     fn evaluate(&mut self, t: f64, sys: &mut LinearSystem) -> Result<(), IntegratorError>;
+    /// The sparsity pattern of M, C and K, for a model that fills sparse systems too: the
+    /// implicit integrators then solve with the sparse LU. `None`: dense only.
+    fn sparsity(&self) -> Option<Arc<Pattern>> {
+        None
+    }
 }
 
 /// Displacement, velocity and acceleration at time `t`.
@@ -199,7 +301,7 @@ pub(crate) fn consistent_acceleration(
     dynamics: &mut dyn Dynamics,
     state: &mut State,
     sys: &mut LinearSystem,
-    lu: &mut lu::CachedLu,
+    lu: &mut impl MassSolver,
     r: &mut DVector<f64>,
 ) -> Result<(), IntegratorError> {
     let time = state.t;
@@ -207,14 +309,38 @@ pub(crate) fn consistent_acceleration(
     if !sys.is_finite() || !all_finite(state.x.as_slice()) || !all_finite(state.v.as_slice()) {
         return Err(IntegratorError::NonFinite { time });
     }
-    lu.factor(&sys.mass).map_err(|_| IntegratorError::Singular { time })?;
+    lu.factor_mass(sys).map_err(|_| IntegratorError::Singular { time })?;
     sys.residual(&state.x, &state.v, r);
-    lu.solve_in_place(r);
+    lu.solve_mass(r);
     if !all_finite(r.as_slice()) {
         return Err(IntegratorError::NonFinite { time });
     }
     state.a.copy_from(r);
     Ok(())
+}
+
+/// A solver that can factor the mass matrix of a [`LinearSystem`] and solve with it.
+pub(crate) trait MassSolver {
+    fn factor_mass(&mut self, sys: &LinearSystem) -> Result<bool, lu::Singular>;
+    fn solve_mass(&mut self, b: &mut DVector<f64>);
+}
+
+impl MassSolver for lu::CachedLu {
+    fn factor_mass(&mut self, sys: &LinearSystem) -> Result<bool, lu::Singular> {
+        self.factor(&sys.mass)
+    }
+    fn solve_mass(&mut self, b: &mut DVector<f64>) {
+        self.solve_in_place(b)
+    }
+}
+
+impl MassSolver for solver::Solver {
+    fn factor_mass(&mut self, sys: &LinearSystem) -> Result<bool, lu::Singular> {
+        solver::Solver::factor_mass(self, sys)
+    }
+    fn solve_mass(&mut self, b: &mut DVector<f64>) {
+        self.solve_in_place(b)
+    }
 }
 
 /// Panics unless the model, the state and the integrator agree on n.
