@@ -102,6 +102,10 @@ fn kernels(scene: &Scene) -> f64 {
     elapsed
 }
 
+/// Elements per link, DOFs, then seconds per revolution: dense, sparse, sparse evaluation,
+/// kernels and kinematics.
+type Row = (usize, usize, f64, f64, f64, f64);
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let m = v.len() / 2;
@@ -137,7 +141,7 @@ fn main() {
             _ => {}
         }
     }
-    let mut rows = Vec::new();
+    let mut rows: Vec<Row> = Vec::new();
     for &e in &elements {
         let scene = scene(e);
         let dense_steps = match e {
@@ -187,7 +191,7 @@ fn main() {
         );
     }
     if rows.len() >= 2 {
-        let fit = |f: &dyn Fn(&(usize, usize, f64, f64, f64, f64)) -> f64| exponent(&rows.iter().map(|r| (r.1 as f64, f(r))).collect::<Vec<_>>());
+        let fit = |f: &dyn Fn(&Row) -> f64| exponent(&rows.iter().map(|r| (r.1 as f64, f(r))).collect::<Vec<_>>());
         println!();
         println!(
             "fitted exponent of time against DOFs, {} to {} elements per link: dense {:.2}, sparse {:.2}",

@@ -156,9 +156,10 @@ pub struct System {
 
 /// From this many unknowns on, a model without eliminated constraints is assembled and
 /// factored sparse (`crate::integrators::sparse`); below it the dense LU is faster. Measured
-/// with `cargo bench --bench sparse_scaling` on the thesis four-bar (README, "Cost per
-/// revolution"): see there.
-pub const SPARSE_MIN_DOFS: usize = 40;
+/// with `cargo bench -p ked-runtime --bench sparse_scaling` on the thesis four-bar (README,
+/// "Cost per revolution against the mesh"): dense/sparse time 0.81 at 6 DOFs, 0.97 at 14,
+/// 1.21 at 30, 2.2 at 62.
+pub const SPARSE_MIN_DOFS: usize = 20;
 
 impl System {
     /// Builds the model of a scene after [`Scene::validate`] (a scene built in code gets the
@@ -723,7 +724,7 @@ mod tests {
     }
 
     /// The sparse and the dense linear algebra integrate the same motion: the thesis
-    /// four-bar with 16 quintic elements per link (131 DOFs), one revolution of its Newmark
+    /// four-bar with 16 quintic elements per link (126 DOFs), one revolution of its Newmark
     /// steps from rest. The assembled matrices are the same sums in the same order (bitwise
     /// equal); only the LUs differ (pivot order, fill-reducing ordering), so the states agree
     /// to round-off amplified by the condition of the effective matrix (equilibrated κ₁

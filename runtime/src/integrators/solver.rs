@@ -15,6 +15,8 @@ pub(crate) enum FactorError {
     Singular,
 }
 
+// One solver per integrator, never in a collection: the size of the variants does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub(crate) enum Solver {
     Dense {

@@ -280,11 +280,11 @@ impl SparseLu {
             };
         }
         let mut finite = true;
-        for j in 0..p.n {
-            for k in p.col_ptr[j]..p.col_ptr[j + 1] {
-                let v = self.scale[p.row_idx[k]] * a[k] * self.scale[j];
-                finite &= v.is_finite();
-                self.scaled[k] = v;
+        for (j, d) in self.scale.iter().enumerate() {
+            let range = p.col_ptr[j]..p.col_ptr[j + 1];
+            for ((out, x), &i) in self.scaled[range.clone()].iter_mut().zip(&a[range.clone()]).zip(&p.row_idx[range]) {
+                *out = self.scale[i] * x * d;
+                finite &= out.is_finite();
             }
         }
         if !finite {
