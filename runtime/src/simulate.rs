@@ -723,6 +723,33 @@ mod tests {
         assert!(result.drift < scene.run.steady_tolerance);
     }
 
+    /// Shooting goes through the sparse path too (the monodromy's block step, the recorded
+    /// evaluations replayed): on the four-bar with 4 elements per link (30 DOFs) its periodic
+    /// solution and its sampled strains equal those of the dense path to round-off amplified
+    /// by the condition of I − Φ; tolerance 1e-8 relative to the largest strain.
+    #[test]
+    fn shooting_on_the_sparse_path_equals_the_dense_one() {
+        let text = include_str!("../scenes/hossne-fourbar.toml").replace("elements_per_link = 1", "elements_per_link = 4");
+        let scene = Scene::parse(&text, "hossne-fourbar.toml").unwrap();
+        let shoot = |sparse: bool| {
+            let mut sys = System::new(&scene).unwrap();
+            sys.use_sparse(sparse).unwrap();
+            let mut integ = integrator(&scene.integrator, sys.dofs());
+            crate::periodic::shoot(&scene, &mut sys, integ.as_mut(), |_, _| {}).unwrap().0
+        };
+        let (dense, sparse) = (shoot(false), shoot(true));
+        assert_eq!(dense.samples.len(), sparse.samples.len());
+        let mut peak = 0.0f64;
+        let mut diff = 0.0f64;
+        for (d, s) in dense.samples.iter().zip(&sparse.samples) {
+            for (a, b) in d.strains.iter().zip(&s.strains) {
+                peak = peak.max(a.0.abs()).max(a.1.abs());
+                diff = diff.max((a.0 - b.0).abs()).max((a.1 - b.1).abs());
+            }
+        }
+        assert!(peak > 0.0 && diff <= 1e-8 * peak, "strains sparse against dense: {diff:e} of {peak:e}");
+    }
+
     /// The sparse and the dense linear algebra integrate the same motion: the thesis
     /// four-bar with 16 quintic elements per link (126 DOFs), one revolution of its Newmark
     /// steps from rest. The assembled matrices are the same sums in the same order (bitwise
