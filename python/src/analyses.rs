@@ -212,7 +212,7 @@ pub fn effects<'py>(py: Python<'py>, text: &str, file: &str, cost: bool) -> PyRe
     let scene = parse(py, text, file)?;
     let study = py.allow_threads(|| -> Result<_, Failure> {
         if cost {
-            let s = ked_runtime::effects::contributions(&scene).map_err(Failure::model)?;
+            let s = ked_runtime::effects::contributions(&scene)?;
             let rows = s
                 .rows
                 .into_iter()
@@ -223,14 +223,14 @@ pub fn effects<'py>(py: Python<'py>, text: &str, file: &str, cost: bool) -> PyRe
         let sys = System::new(&scene)?;
         let base = sys.terms;
         let damping = scene.effects.rayleigh();
-        let baseline = peak_strains(&scene, None).map_err(Failure::model)?;
+        let baseline = peak_strains(&scene, None)?;
         let mut rows = Vec::new();
         for effect in Effect::ALL {
             let in_scene = effect.is_on(&base);
             if effect == Effect::Damping && !in_scene {
                 continue; // as `ked effects`: no damping of the scene's own to switch on
             }
-            let peaks = peak_strains(&scene, Some(effect.set(&base, !in_scene, damping)));
+            let peaks = peak_strains(&scene, Some(effect.set(&base, !in_scene, damping))).map_err(|e| e.to_string());
             rows.push((effect.name(), in_scene, peaks, None));
         }
         Ok((sys.model.links.iter().map(|l| l.name).collect(), baseline, None, rows))
