@@ -2,6 +2,7 @@
 //! `tests/scenes/` and its assertions here; what each measures is printed (run with
 //! `--nocapture`) and summed up in the report of the issue.
 
+#[path = "hard/mod.rs"]
 mod hard;
 
 use hard::{frequencies, history_difference, revolution_times, run_ok, scene, Run};
