@@ -178,6 +178,215 @@ pub struct LumpedMass {
     pub at: (usize, f64),
 }
 
+/// A value with its first and second time derivatives along the rigid motion.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Jet([f64; 3]);
+
+impl Jet {
+    fn constant(v: f64) -> Jet {
+        Jet([v, 0.0, 0.0])
+    }
+    fn mul(self, o: Jet) -> Jet {
+        let ([a, ad, add], [b, bd, bdd]) = (self.0, o.0);
+        Jet([a * b, ad * b + a * bd, add * b + 2.0 * ad * bd + a * bdd])
+    }
+    fn add(self, o: Jet) -> Jet {
+        Jet([self.0[0] + o.0[0], self.0[1] + o.0[1], self.0[2] + o.0[2]])
+    }
+    fn scale(self, k: f64) -> Jet {
+        Jet(self.0.map(|v| k * v))
+    }
+    /// (cos φ, sin φ) of an angle with rates (φ, φ̇, φ̈).
+    fn cos_sin(phi: Jet) -> (Jet, Jet) {
+        let [p, w, a] = phi.0;
+        let (s, c) = p.sin_cos();
+        (Jet([c, -s * w, -s * a - c * w * w]), Jet([s, c * w, c * a - s * w * w]))
+    }
+}
+
+/// Position, velocity and acceleration of the point `p` (in the frame of the beam whose rigid
+/// motion `st` is: origin at its start, x along it).
+fn rigid_point(st: &LinkState, p: Vec2) -> [Vec2; 3] {
+    let (s, c) = st.angle.sin_cos();
+    let r = [c * p[0] - s * p[1], s * p[0] + c * p[1]];
+    let kr = [-r[1], r[0]];
+    let (w, a) = (st.omega, st.alpha);
+    [
+        [st.start[0] + r[0], st.start[1] + r[1]],
+        [st.start_vel[0] + w * kr[0], st.start_vel[1] + w * kr[1]],
+        [st.start_acc[0] + a * kr[0] - w * w * r[0], st.start_acc[1] + a * kr[1] - w * w * r[1]],
+    ]
+}
+
+/// One term of a [`JointRow::Trig`]: `(a + b cos θ + c sin θ) · S[dof]`, θ the angle of beam
+/// `link` (an index into [`Model::links`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrigTerm {
+    pub dof: usize,
+    pub link: usize,
+    pub a: f64,
+    pub b: f64,
+    pub c: f64,
+}
+
+/// How a moving guide moves under the contact (see [`Contact`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum GuideShape {
+    /// A rigid guide: its start node's translation (U, V) and rotation (its w', which the
+    /// rigid-link conditions of [`crate::constraints`] make the rotation of the whole link).
+    Rigid { uv: [Option<usize>; 2], slope: Option<usize> },
+    /// A flexible guide along its axis: the transverse displacement w of the element under the
+    /// contact, through its shape functions; per element (start ξ, length, DOFs as
+    /// [`Element::dofs`]).
+    Flexible {
+        kind: Kind,
+        elements: Vec<(f64, f64, Vec<Option<usize>>)>,
+    },
+}
+
+/// A slider on a moving guide: the slider's displacement normal to the guide equals the
+/// guide's own displacement there, at the contact point the rigid motion has now.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Contact {
+    /// The guide beam (index into [`Model::links`]) and its line, through `point` at `angle`
+    /// in the beam's frame.
+    pub guide: usize,
+    pub point: Vec2,
+    pub angle: f64,
+    /// Where the slider's rigid position is read: a point of a beam, in that beam's frame.
+    pub slider_at: (usize, Vec2),
+    /// The slider's (U, V) (`None`: held).
+    pub slider: [Option<usize>; 2],
+    pub shape: GuideShape,
+}
+
+/// A linear condition Σ g_i(t) S_i = 0 that a joint imposes on the global DOFs, with
+/// coefficients that move with the rigid motion: what [`crate::constraints`] eliminates with
+/// the model's other conditions. The DOFs a row can touch are fixed ([`JointRow::dofs`]), so
+/// that the pattern of G does not change over the motion; a coefficient may be zero at times.
+#[derive(Clone, Debug, PartialEq)]
+pub enum JointRow {
+    /// A joint on a rigid arm (a bracket) off a beam's node: U_C − U_n + ψ (a_y cos θ + a_x sin θ)
+    /// = 0 and V_C − V_n − ψ (a_x cos θ − a_y sin θ) = 0, with ψ the node's rotation w' and
+    /// (a_x, a_y) the arm in the beam's frame.
+    Trig { joint: &'static str, terms: Vec<TrigTerm> },
+    /// A slider on a moving guide.
+    Contact { joint: &'static str, contact: Box<Contact> },
+}
+
+impl JointRow {
+    /// The joint that imposes it.
+    pub fn joint(&self) -> &'static str {
+        match self {
+            JointRow::Trig { joint, .. } | JointRow::Contact { joint, .. } => joint,
+        }
+    }
+
+    /// Every DOF the row can touch, ascending, without repeats.
+    pub fn dofs(&self) -> Vec<usize> {
+        let mut d: Vec<usize> = match self {
+            JointRow::Trig { terms, .. } => terms.iter().map(|t| t.dof).collect(),
+            JointRow::Contact { contact, .. } => {
+                let guide: Vec<usize> = match &contact.shape {
+                    GuideShape::Rigid { uv, slope } => uv.iter().chain([slope]).flatten().copied().collect(),
+                    GuideShape::Flexible { elements, .. } => elements.iter().flat_map(|e| e.2.iter().flatten().copied()).collect(),
+                };
+                contact.slider.iter().flatten().copied().chain(guide).collect()
+            }
+        };
+        d.sort_unstable();
+        d.dedup();
+        d
+    }
+
+    /// Calls `f(dof, [g, ġ, g̈])` with each coefficient and its time derivatives at the rigid
+    /// motion `states` (a DOF may come more than once: the coefficients add). A contact off the
+    /// ends of a flexible guide gives NaN, which makes the step fail loudly.
+    pub fn coefficients(&self, states: &[LinkState], mut f: impl FnMut(usize, [f64; 3])) {
+        match self {
+            JointRow::Trig { terms, .. } => {
+                for t in terms {
+                    let st = &states[t.link];
+                    let (c, s) = Jet::cos_sin(Jet([st.angle, st.omega, st.alpha]));
+                    f(t.dof, Jet::constant(t.a).add(c.scale(t.b)).add(s.scale(t.c)).0);
+                }
+            }
+            JointRow::Contact { contact: k, .. } => {
+                let st = &states[k.guide];
+                let theta = Jet([st.angle, st.omega, st.alpha]);
+                let (cp, sp) = Jet::cos_sin(theta.add(Jet::constant(k.angle)));
+                // The guide's normal n = (−sin φ, cos φ), φ = θ + α; the contact's distance s
+                // along the line from its point: s = (P_slider − P_point)·e, e = (cos φ, sin φ).
+                let slider = rigid_point(&states[k.slider_at.0], k.slider_at.1);
+                let origin = rigid_point(st, k.point);
+                let d: [Jet; 2] = [0, 1].map(|i| Jet([0, 1, 2].map(|r| slider[r][i] - origin[r][i])));
+                let s = d[0].mul(cp).add(d[1].mul(sp));
+                if let Some(u) = k.slider[0] {
+                    f(u, sp.scale(-1.0).0);
+                }
+                if let Some(v) = k.slider[1] {
+                    f(v, cp.0);
+                }
+                match &k.shape {
+                    GuideShape::Rigid { uv, slope } => {
+                        // −n·(δ₀ + ψ k×r), r the arm from the start node to the contact:
+                        // n·(k×r) = (p_x cos α + p_y sin α) + s in the guide's frame.
+                        if let Some(u) = uv[0] {
+                            f(u, sp.0);
+                        }
+                        if let Some(v) = uv[1] {
+                            f(v, cp.scale(-1.0).0);
+                        }
+                        if let Some(p) = slope {
+                            let arm = k.point[0] * k.angle.cos() + k.point[1] * k.angle.sin();
+                            f(*p, s.add(Jet::constant(arm)).scale(-1.0).0);
+                        }
+                    }
+                    GuideShape::Flexible { kind, elements } => {
+                        // Along the axis (α = 0 or π, the point on it): n·δ = cos α · w(ξ).
+                        let dir = k.angle.cos();
+                        let xi = s.scale(dir).add(Jet::constant(k.point[0]));
+                        let length: f64 = elements.iter().map(|e| e.1).sum();
+                        let tol = 1e-9 * length;
+                        let (c, sn) = Jet::cos_sin(theta);
+                        let at = elements
+                            .iter()
+                            .position(|e| xi.0[0] >= e.0 - tol && xi.0[0] <= e.0 + e.1 + tol)
+                            .filter(|_| xi.0[0].is_finite());
+                        let Some(e) = at else {
+                            for dof in self.dofs() {
+                                f(dof, [f64::NAN; 3]);
+                            }
+                            return;
+                        };
+                        let (start, l, dofs) = (&elements[e].0, elements[e].1, &elements[e].2);
+                        let x = (xi.0[0] - start).clamp(0.0, l);
+                        let per_node = kind.dofs_per_node();
+                        let mut shape = [Jet::default(); 10];
+                        with_kernels!(*kind, kern => {
+                            let (n0, n1, n2) = (kern::shape_w(l, x), kern::shape_w_x(l, x), kern::shape_w_xx(l, x));
+                            for i in 0..kind.dofs() {
+                                // N(ξ(t)): Ṅ = N' ξ̇, N̈ = N'' ξ̇² + N' ξ̈.
+                                shape[i] = Jet([n0[i], n1[i] * xi.0[1], n2[i] * xi.0[1] * xi.0[1] + n1[i] * xi.0[2]]);
+                            }
+                        });
+                        for (i, dof) in dofs.iter().enumerate() {
+                            let Some(dof) = *dof else { continue };
+                            // Local (u, w) = (c U + s V, −s U + c V) at each node.
+                            let g = match i % per_node {
+                                0 => shape[i].mul(c).add(shape[i + 1].mul(sn).scale(-1.0)),
+                                1 => shape[i - 1].mul(sn).add(shape[i].mul(c)),
+                                _ => shape[i],
+                            };
+                            f(dof, g.scale(-dir).0);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// The elastic model: topology, DOFs and constants; see [`Model::assemble`].
 #[derive(Clone, Debug)]
 pub struct Model {
@@ -200,6 +409,9 @@ pub struct Model {
     /// Sliders on a ground guide that does not run along an axis: n · (U, V) = 0 for the
     /// (U, V) DOFs of the slider's node group and the guide's normal n (a constraint row).
     pub guides: Vec<([usize; 2], [f64; 2])>,
+    /// The conditions of joints on brackets and of sliders on moving guides, with
+    /// coefficients that move with the links (constraint rows, see [`JointRow`]).
+    pub joint_rows: Vec<JointRow>,
 }
 
 /// What the topology leaves to the scene's `[model]` and `[drive]` tables.
@@ -271,6 +483,16 @@ impl Model {
     ///   through a block pinned at one point) are one node group with one (U, V); a group that
     ///   reaches the ground has none. Slopes stay each link's own, and an end at a pin carries
     ///   no moment (w'' = 0, Fig. 22).
+    /// - **Welds share translations and the rotation**: one (U, V) and one w' for the welded
+    ///   nodes (each w' is relative to its own link; the rigid angles differ by the weld's
+    ///   constant angle), each its own w'' (a weld carries a moment); a weld to the ground
+    ///   clamps.
+    /// - **Brackets**: a joint point that is not a node of its beam (off the axis, or beyond an
+    ///   end) rides on a rigid arm from a node (a rigid beam's nearer end; a flexible beam's
+    ///   node at the point's projection): its group's (U, V) follows the node's translation and
+    ///   rotation, two [`JointRow::Trig`] rows.
+    /// - **Sliders on a moving guide**: the slider's displacement normal to the guide equals
+    ///   the guide's at the contact the rigid motion has now, one [`JointRow::Contact`] row.
     /// - **Sliders constrain the normal displacement**: a prismatic joint on a ground guide at
     ///   angle α holds −U sin α + V cos α = 0 for its group (U or V itself is left out when the
     ///   guide runs along an axis; otherwise a constraint row, see [`Model::guides`]).
@@ -285,10 +507,12 @@ impl Model {
     /// `mechanism` gives the link states of the beams, in the linkage's order of beams; the
     /// lengths must agree with the topology's.
     ///
-    /// A joint between a beam's ends, on its axis (a ternary beam), must fall on a node of the
-    /// beam's uniform mesh. Not yet in the elastic model (refused with the link or joint
-    /// named): joints off a beam's axis (brackets), blocks joined at more than one point,
-    /// prismatic joints on a moving guide and drives relative to a moving link.
+    /// A joint between a flexible beam's ends, on its axis (a ternary beam), and the root of a
+    /// bracket on it must fall on a node of the beam's uniform mesh. Not yet in the elastic
+    /// model (refused with the link or joint named): joints between mesh nodes, blocks joined
+    /// at more than one point, welds on blocks or brackets, guides that are blocks, beams
+    /// sliding on a moving guide, flexible guides whose line is not their axis, and drives
+    /// relative to a moving link.
     pub fn from_linkage(linkage: &Linkage, options: &ModelOptions, mechanism: AnyMechanism) -> Result<Model, String> {
         let start_crank = match linkage.drives.first().map(|d| d.law.at(0.0)) {
             Some(Some([a, _, _])) => a,
@@ -309,6 +533,7 @@ impl Model {
             joints: l.joints,
             joint_at: l.joint_at,
             guides: l.guides,
+            joint_rows: l.joint_rows,
         })
     }
 }
@@ -328,6 +553,7 @@ pub struct Layout {
     pub joints: Vec<(&'static str, [Option<usize>; 2])>,
     pub joint_at: Vec<(usize, f64)>,
     pub guides: Vec<([usize; 2], [f64; 2])>,
+    pub joint_rows: Vec<JointRow>,
 }
 
 impl Layout {
@@ -368,36 +594,71 @@ impl Layout {
             LinkKind::Beam { flexible: false, .. } | LinkKind::Block { .. } => 1,
             LinkKind::Beam { elements, .. } => elements.unwrap_or(options.elements_per_link),
         };
+        // Joint points off a beam's nodes ride on rigid arms (brackets) from a node: (site,
+        // link, node, arm from the node in the link's frame).
+        let mut brackets: Vec<(usize, usize, usize, Vec2)> = Vec::new();
         let mut joint_sites = Vec::new();
         for j in &linkage.joints {
-            for side in [&j.a, &j.b] {
-                if let Body::Link(i) = side.body {
-                    let link = &linkage.links[i];
-                    match link.beam() {
-                        Some((length, _)) if !(same(side.point, [0.0, 0.0]) || same(side.point, [length, 0.0])) => {
-                            // A joint between the ends, on the axis, sits on a node of the beam's
-                            // uniform mesh; off the axis (a bracket) it is not yet modelled.
-                            let n = elements_of(i) as f64;
-                            let node = (side.point[0] / length * n).round();
-                            if side.point[1].abs() > 1e-9 * scale || !same(side.point, [length * node / n, 0.0]) || node <= 0.0 || node >= n {
-                                return Err(format!(
-                                    "joint '{}': '{}' of link '{}' is neither an end nor a node of its {} elements on its axis \
-                                     (brackets off the axis and joints between nodes are not yet in the elastic model)",
-                                    j.name, side.label, link.name, n
-                                ));
+            let mut pair = [0; 2];
+            for (k, side) in [&j.a, &j.b].into_iter().enumerate() {
+                let site = site_of(side.body, side.point, &mut sites);
+                pair[k] = site;
+                let Body::Link(i) = side.body else { continue };
+                // A guide's point only places its line (see the contact rows below).
+                if k == 0 && matches!(j.kind, JointKind::Prismatic { .. }) {
+                    continue;
+                }
+                let link = &linkage.links[i];
+                match &link.kind {
+                    LinkKind::Beam { length, flexible, .. } if !(same(side.point, [0.0, 0.0]) || same(side.point, [*length, 0.0])) => {
+                        let (length, n) = (*length, elements_of(i));
+                        let on_axis = side.point[1].abs() <= 1e-9 * scale;
+                        let node_of = |x: f64| (x / length * n as f64).round() as usize;
+                        let at_node = |x: f64| same([x, 0.0], [length * node_of(x) as f64 / n as f64, 0.0]);
+                        let inside = side.point[0] > 0.0 && side.point[0] < length;
+                        if on_axis && inside && at_node(side.point[0]) {
+                            // A joint between the ends, on the axis, on a node (a ternary beam).
+                            continue;
+                        }
+                        // Off the axis or beyond an end: a rigid bracket from the node at the
+                        // point's projection on the axis (any node of a rigid link: it moves as one).
+                        let x = side.point[0].clamp(0.0, length);
+                        let node = if !flexible {
+                            if x <= 0.5 * length {
+                                0
+                            } else {
+                                n
                             }
-                        }
-                        None if !same(side.point, [0.0, 0.0]) => {
+                        } else if at_node(x) && !(on_axis && inside) {
+                            node_of(x)
+                        } else {
                             return Err(format!(
-                                "joint '{}': the elastic model joins a block at its centre only ('{}')",
-                                j.name, side.label
-                            ))
+                                "joint '{}': '{}' of link '{}' falls between the nodes of its {} elements on its axis \
+                                 (joints between mesh nodes are not yet in the elastic model: choose the elements so that a node falls there)",
+                                j.name, side.label, link.name, n
+                            ));
+                        };
+                        if !brackets.iter().any(|b| b.0 == site) {
+                            let arm = [side.point[0] - length * node as f64 / n as f64, side.point[1]];
+                            brackets.push((site, i, node, arm));
                         }
-                        _ => {}
                     }
+                    LinkKind::Block { .. } if !same(side.point, [0.0, 0.0]) => {
+                        return Err(format!(
+                            "joint '{}': the elastic model joins a block at its centre only ('{}')",
+                            j.name, side.label
+                        ))
+                    }
+                    _ => {}
+                }
+                if matches!(j.kind, JointKind::Weld { .. }) && (matches!(link.kind, LinkKind::Block { .. }) || brackets.iter().any(|b| b.0 == site)) {
+                    return Err(format!(
+                        "joint '{}': the elastic model welds beams at their nodes only ('{}' of link '{}')",
+                        j.name, side.label, link.name
+                    ));
                 }
             }
-            joint_sites.push([site_of(j.a.body, j.a.point, &mut sites), site_of(j.b.body, j.b.point, &mut sites)]);
+            joint_sites.push(pair);
         }
         // Union-find of the sites over the pins.
         let mut parent: Vec<usize> = (0..sites.len()).collect();
@@ -408,13 +669,22 @@ impl Layout {
             }
             i
         }
+        // Pins and welds share translations; welds also share the rotation, over their own
+        // union (a pin between two welded groups does not).
+        let mut turn_parent: Vec<usize> = (0..sites.len()).collect();
         for (j, s) in linkage.joints.iter().zip(&joint_sites) {
-            if j.kind == JointKind::Revolute {
+            if matches!(j.kind, JointKind::Revolute | JointKind::Weld { .. }) {
                 let (a, b) = (root(&mut parent, s[0]), root(&mut parent, s[1]));
                 parent[a.max(b)] = a.min(b);
             }
+            if matches!(j.kind, JointKind::Weld { .. }) {
+                let (a, b) = (root(&mut turn_parent, s[0]), root(&mut turn_parent, s[1]));
+                turn_parent[a.max(b)] = a.min(b);
+            }
         }
         let group: Vec<usize> = (0..sites.len()).map(|i| root(&mut parent, i)).collect();
+        let turn: Vec<usize> = (0..sites.len()).map(|i| root(&mut turn_parent, i)).collect();
+        let welded = |site: usize| (0..sites.len()).any(|i| i != site && turn[i] == turn[site]);
         let grounded = |g: usize| sites.iter().enumerate().any(|(i, (b, _))| group[i] == g && *b == Body::Ground);
         // A rigid beam rigidly driven from a ground pin is elastically fixed, and so is every
         // group it touches.
@@ -432,21 +702,35 @@ impl Layout {
                 rigid && options.drive_mode == DriveMode::Rigid && ground_driven(i).is_some() && beam_ends[b].iter().any(|&s| grounded(group[s]))
             })
             .collect();
-        let fixed_group = |g: usize| grounded(g) || beam_ends.iter().zip(&fixed_beam).any(|(ends, &f)| f && ends.iter().any(|&s| group[s] == g));
+        let beam_of = |link: usize| beams.iter().position(|&i| i == link).expect("brackets are on beams");
+        let fixed_group = |g: usize| {
+            grounded(g)
+                || beam_ends.iter().zip(&fixed_beam).any(|(ends, &f)| f && ends.iter().any(|&s| group[s] == g))
+                || brackets.iter().any(|b| group[b.0] == g && fixed_beam[beam_of(b.1)])
+        };
+        // A welded rotation is held when any of its members' is: a weld to the ground, a beam
+        // held as a whole, or the root of a beam rigidly driven from the ground.
+        let turn_fixed = |site: usize| {
+            (0..sites.len()).any(|i| {
+                turn[i] == turn[site]
+                    && (sites[i].0 == Body::Ground
+                        || beam_ends.iter().enumerate().any(|(b, ends)| {
+                            ends.contains(&i)
+                                && (fixed_beam[b] || options.drive_mode == DriveMode::Rigid && ground_driven(beams[b]).is_some() && grounded(group[i]))
+                        }))
+            })
+        };
         // Prismatic joints: the normal of a ground guide for the slider's group.
         let mut normals: Vec<(usize, Vec2)> = Vec::new();
         for (j, s) in linkage.joints.iter().zip(&joint_sites) {
-            if let JointKind::Prismatic { angle } = j.kind {
-                if j.a.body != Body::Ground {
-                    return Err(format!("joint '{}': a slider on a moving guide is not yet in the elastic model", j.name));
-                }
+            if let (JointKind::Prismatic { angle }, Body::Ground) = (j.kind, j.a.body) {
                 normals.push((group[s[1]], [-angle.sin(), angle.cos()]));
             }
         }
         // A group's name: its first revolute joint's, else the site's `link.point`.
         let group_name = |g: usize| -> &'static str {
             for (j, s) in linkage.joints.iter().zip(&joint_sites) {
-                if j.kind == JointKind::Revolute && group[s[0]] == g {
+                if matches!(j.kind, JointKind::Revolute | JointKind::Weld { .. }) && group[s[0]] == g {
                     return intern(&j.name);
                 }
             }
@@ -469,6 +753,9 @@ impl Layout {
         let mut links = Vec::new();
         let mut elements = Vec::new();
         let mut drive_dof = None;
+        // Per welded rotation (by its union's root): its one slope DOF, once allocated.
+        let mut turn_dofs: Vec<Option<Option<usize>>> = vec![None; sites.len()];
+        let mut beam_nodes: Vec<Vec<Vec<Option<usize>>>> = Vec::with_capacity(beams.len());
         for (j, &li) in beams.iter().enumerate() {
             let topo = &linkage.links[li];
             let LinkKind::Beam {
@@ -514,6 +801,9 @@ impl Layout {
                 let mut d = Vec::with_capacity(k + 2);
                 let g = site.map(|s| group[s]);
                 let at_ground = g.is_some_and(grounded);
+                // A weld or a bracket's arm loads the node with a moment: no w'' = 0 there.
+                let weld = site.filter(|&s| welded(s));
+                let carries_moment = weld.is_some() || brackets.iter().any(|b| b.1 == li && b.2 == node);
                 match g {
                     Some(g) => {
                         let uv = match group_dofs[g] {
@@ -555,7 +845,7 @@ impl Layout {
                                 joint_at[p] = (j, length * node as f64 / n as f64);
                             }
                         }
-                        free_end |= is_end && !joint_sites.iter().flatten().any(|&s| group[s] == g);
+                        free_end |= is_end && !carries_moment && !joint_sites.iter().flatten().any(|&s| group[s] == g);
                         d.extend(uv);
                     }
                     None => {
@@ -571,7 +861,7 @@ impl Layout {
                             DriveMode::Free | DriveMode::Compliant => false,
                         },
                         // A pin carries no moment: w'' = 0 (Fig. 22); also at a free end.
-                        Some(_) if is_end => order == 2,
+                        Some(_) if is_end && !carries_moment => order == 2,
                         // A pin between the ends loads the beam with a force, not a moment.
                         Some(_) => false,
                         None => false,
@@ -580,7 +870,20 @@ impl Layout {
                         clamped_root = options.drive_mode == DriveMode::Rigid;
                     }
                     let label = format!("{name}[{node}].w{}", "'".repeat(order));
-                    let dof = if fixed { None } else { Some(alloc(label, &mut labels)) };
+                    let dof = match weld {
+                        // Welded beams share the rotation of their sections (each w' is relative
+                        // to its own link, whose rigid angles differ by the weld's constant angle).
+                        Some(s) if order == 1 => match turn_dofs[turn[s]] {
+                            Some(shared) => shared,
+                            None => {
+                                let shared = if turn_fixed(s) { None } else { Some(alloc(label, &mut labels)) };
+                                turn_dofs[turn[s]] = Some(shared);
+                                shared
+                            }
+                        },
+                        _ if fixed => None,
+                        _ => Some(alloc(label, &mut labels)),
+                    };
                     if at_ground && driven == Some(true) && order == 1 {
                         drive_dof = dof;
                     }
@@ -588,6 +891,7 @@ impl Layout {
                 }
                 node_dofs.push(d);
             }
+            beam_nodes.push(node_dofs.clone());
             for e in 0..n {
                 let mut dofs = node_dofs[e].clone();
                 dofs.extend(node_dofs[e + 1].iter().copied());
@@ -622,6 +926,101 @@ impl Layout {
                 clamped_root,
                 free_end,
             });
+        }
+        let mut joint_rows = Vec::new();
+        // Brackets: the joint's point follows its node rigidly, U_C = U_n − ψ (R a)_y and
+        // V_C = V_n + ψ (R a)_x for the arm a and the node's rotation ψ = w'.
+        for &(site, li, node, arm) in &brackets {
+            // Nothing elastic joined there: nothing to hold.
+            let Some(uv) = group_dofs[group[site]] else { continue };
+            let b = beam_of(li);
+            let nd = &beam_nodes[b][node];
+            let term = |dof: Option<usize>, a: f64, cb: f64, sb: f64| dof.map(|dof| TrigTerm { dof, link: b, a, b: cb, c: sb });
+            for row in [
+                [term(uv[0], 1.0, 0.0, 0.0), term(nd[0], -1.0, 0.0, 0.0), term(nd[2], 0.0, arm[1], arm[0])],
+                [term(uv[1], 1.0, 0.0, 0.0), term(nd[1], -1.0, 0.0, 0.0), term(nd[2], 0.0, -arm[0], arm[1])],
+            ] {
+                let terms: Vec<TrigTerm> = row.into_iter().flatten().collect();
+                if !terms.is_empty() {
+                    joint_rows.push(JointRow::Trig {
+                        joint: group_name(group[site]),
+                        terms,
+                    });
+                }
+            }
+        }
+        // Sliders on a moving guide: one row each through the guide's motion at the contact.
+        for (j, s) in linkage.joints.iter().zip(&joint_sites) {
+            let (JointKind::Prismatic { angle }, Body::Link(gi)) = (j.kind, j.a.body) else {
+                continue;
+            };
+            let LinkKind::Beam { flexible, .. } = linkage.links[gi].kind else {
+                return Err(format!(
+                    "joint '{}': a guide on block '{}' is not yet in the elastic model (make the guide a beam)",
+                    j.name, linkage.links[gi].name
+                ));
+            };
+            if let Body::Link(si) = j.b.body {
+                if linkage.links[si].beam().is_some() {
+                    return Err(format!(
+                        "joint '{}': a beam ('{}') sliding on a moving guide is not yet in the elastic model (its rotation would follow the guide's); slide a block",
+                        j.name, linkage.links[si].name
+                    ));
+                }
+            }
+            let gb = beam_of(gi);
+            let sg = group[s[1]];
+            let slider = if fixed_group(sg) {
+                [None, None]
+            } else {
+                group_dofs[sg].ok_or_else(|| {
+                    format!(
+                        "joint '{}': no beam is joined to the slider '{}', which has no elastic displacement",
+                        j.name, j.b.label
+                    )
+                })?
+            };
+            let slider_at = (0..sites.len())
+                .find_map(|i| match sites[i].0 {
+                    Body::Link(l) if group[i] == sg && linkage.links[l].beam().is_some() => Some((beam_of(l), sites[i].1)),
+                    _ => None,
+                })
+                .ok_or_else(|| format!("joint '{}': no beam is joined to the slider '{}' to give its position", j.name, j.b.label))?;
+            let shape = if flexible {
+                if j.a.point[1].abs() > 1e-9 * scale || angle.sin().abs() > 1e-12 {
+                    return Err(format!(
+                        "joint '{}': a flexible guide ('{}') must run along its axis (a line through it at 0 or 180 deg)",
+                        j.name, linkage.links[gi].name
+                    ));
+                }
+                GuideShape::Flexible {
+                    kind: links[gb].kind,
+                    elements: elements[links[gb].elements.clone()]
+                        .iter()
+                        .map(|e| (e.start, e.length, e.dofs.clone()))
+                        .collect(),
+                }
+            } else {
+                let nd = &beam_nodes[gb][0];
+                GuideShape::Rigid {
+                    uv: [nd[0], nd[1]],
+                    slope: nd[2],
+                }
+            };
+            let row = JointRow::Contact {
+                joint: intern(&j.name),
+                contact: Box::new(Contact {
+                    guide: gb,
+                    point: j.a.point,
+                    angle,
+                    slider_at,
+                    slider,
+                    shape,
+                }),
+            };
+            if !row.dofs().is_empty() {
+                joint_rows.push(row);
+            }
         }
         // Lumped masses: on the carrier's point, then on the beam end of that node group (the
         // beam furthest from the ground, of equals the later: the carrier itself if a beam).
@@ -696,6 +1095,7 @@ impl Layout {
             joints,
             joint_at,
             guides,
+            joint_rows,
         })
     }
 }
@@ -1180,12 +1580,383 @@ points",
         assert!(err.contains("joint 'C'") && err.contains("3 elements"), "{err}");
     }
 
-    /// What the elastic model cannot hold yet is refused by name.
+    // Brackets, welds and sliders on moving guides (issue 12, part j): models at frozen link
+    // states, with the elastic stiffness and the mass only.
+
+    use crate::constraints::{Constraints, Reduction};
+    use crate::linkage_kinematics::Solver;
+
+    const WATT: &str = include_str!("../scenes/linkages/watt-ii-six-bar.toml");
+    const WHITWORTH: &str = include_str!("../scenes/linkages/whitworth-quick-return.toml");
+
+    fn linkage(text: &str, file: &str) -> Linkage {
+        crate::topology::scene::parse(text, file).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// A [`Model`] of a general linkage for tests at given link states: `Model` takes a closed
+    /// form only for its own link states and the geometric stiffness, neither used here (the
+    /// states are given, the effects off), so a driven link stands in for it.
+    fn frozen_model(linkage: &Linkage, elements_per_link: usize) -> Result<Model, String> {
+        let l = Layout::new(
+            linkage,
+            &ModelOptions {
+                elements_per_link,
+                ..options()
+            },
+            None,
+        )?;
+        let ground = crate::kinematics::Ground {
+            origin: [0.0, 0.0],
+            angle: 0.0,
+        };
+        let placeholder = AnyMechanism::DrivenLink(crate::kinematics::DrivenLink::new(ground, 0.0, 1.0).unwrap());
+        Ok(Model {
+            mechanism: placeholder,
+            links: l.links,
+            elements: l.elements,
+            lumped: l.lumped,
+            dofs: l.dofs,
+            labels: l.labels,
+            drive_dof: l.drive_dof,
+            drive_spring: l.drive_spring,
+            joints: l.joints,
+            joint_at: l.joint_at,
+            guides: l.guides,
+            joint_rows: l.joint_rows,
+        })
+    }
+
+    fn elastic_terms() -> Terms {
+        Terms {
+            rigid_body_load: false,
+            gyroscopic: false,
+            centrifugal: false,
+            tangential: false,
+            lumped_masses: true,
+            frame_rate_terms: false,
+            geometric_stiffness: false,
+            gravity: None,
+            rayleigh: (0.0, 0.0),
+        }
+    }
+
+    /// Tᵀ K T, Tᵀ M T and [T] at `states` (T = I without constraints).
+    fn reduced(model: &Model, states: &[LinkState]) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+        let mut a = Assembled::new(model.dofs);
+        model.assemble(states, &elastic_terms(), &mut a);
+        let c = Constraints::new(model, false);
+        let t = if c.is_empty() {
+            DMatrix::identity(model.dofs, model.dofs)
+        } else {
+            Reduction::new(&c, model.dofs, states).unwrap().t
+        };
+        (t.transpose() * &a.stiffness * &t, t.transpose() * &a.mass * &t, t)
+    }
+
+    /// The lowest `count` natural frequencies (Hz) of the frozen model.
+    fn frequencies(model: &Model, states: &[LinkState], count: usize) -> Vec<f64> {
+        let (k, m, _) = reduced(model, states);
+        let mut f = crate::modes::generalized_eigen(&k, &m).unwrap().frequencies_hz();
+        f.truncate(count);
+        f
+    }
+
+    /// The beams' rigid motion at the times `ts` (ascending), from the assembly configuration.
+    fn states_at(linkage: &Linkage, ts: &[f64]) -> Vec<Vec<LinkState>> {
+        let solver = Solver::new(linkage);
+        let mut c = solver.assemble(0.0).unwrap();
+        ts.iter()
+            .map(|&t| {
+                // Steps of at most 5 ms (3.6° at 120 rpm), so that the branch check sees every
+                // configuration in between.
+                while c.t < t {
+                    c = solver.advance(&c, t.min(c.t + 5e-3)).unwrap();
+                }
+                (0..linkage.links.len()).filter_map(|k| solver.link_state(&c, k)).collect()
+            })
+            .collect()
+    }
+
+    fn max_relative(a: &[f64], b: &[f64]) -> f64 {
+        a.iter().zip(b).map(|(x, y)| ((x - y) / y).abs()).fold(0.0, f64::max)
+    }
+
+    /// The Watt II's bell crank carries the second coupler's pin C on a rigid bracket at
+    /// (−100, 100) mm from its pivot O4. C keeps its own (U, V), held by two rows to the bell
+    /// crank's rotation ψ = w' at O4 (O4's translations are held). Solved for a small ψ, the
+    /// rows give the displacement of the exactly rotated arm, R(θ + ψ) a − R(θ) a, to O(ψ²).
     #[test]
-    fn ternary_links_and_moving_guides_are_refused_with_the_joint_named() {
-        let watt = layout(include_str!("../scenes/linkages/watt-ii-six-bar.toml"), "watt").unwrap_err();
-        assert!(watt.contains("joint 'C'") && watt.contains("bellcrank"), "{watt}");
-        let whitworth = layout(include_str!("../scenes/linkages/whitworth-quick-return.toml"), "whitworth").unwrap_err();
-        assert!(whitworth.contains("joint 'slot'") && whitworth.contains("moving guide"), "{whitworth}");
+    fn the_watt_bracket_moves_its_pin_with_the_bell_cranks_rotation() {
+        let l = layout(WATT, "watt").unwrap();
+        let c = l.joints.iter().find(|(n, _)| *n == "C").unwrap().1;
+        let psi = l.elements[l.links[2].elements.start].dofs[2].expect("the bell crank's w' at O4");
+        assert_eq!(l.joint_rows.len(), 2, "{:?}", l.joint_rows);
+        let theta = 1.234;
+        let states = vec![
+            LinkState {
+                angle: theta,
+                ..LinkState::default()
+            };
+            l.links.len()
+        ];
+        let (a, small) = ([-0.1, 0.1], 1e-7);
+        let rot = |t: f64| [t.cos() * a[0] - t.sin() * a[1], t.sin() * a[0] + t.cos() * a[1]];
+        let exact = [rot(theta + small)[0] - rot(theta)[0], rot(theta + small)[1] - rot(theta)[1]];
+        for (axis, row) in l.joint_rows.iter().enumerate() {
+            assert_eq!(row.joint(), "C");
+            let mut dofs = vec![c[axis].unwrap(), psi];
+            dofs.sort_unstable();
+            assert_eq!(row.dofs(), dofs);
+            // g_C U_C + g_ψ ψ = 0 with ψ = small.
+            let (mut g_c, mut g_psi) = (0.0, 0.0);
+            row.coefficients(&states, |d, [v, _, _]| if d == psi { g_psi += v } else { g_c += v });
+            let moved = -g_psi * small / g_c;
+            assert!((moved - exact[axis]).abs() < 1e-13, "axis {axis}: {moved:e} vs {:e}", exact[axis]);
+        }
+    }
+
+    /// A bracket whose arm shrinks to nothing gives the pin: C on a bracket (0, δ) from the
+    /// bell crank's end node tends to C pinned at that node (with B) as δ → 0, at the Watt II's
+    /// link states at t = 0 (frozen: the states are the same for all δ).
+    #[test]
+    fn a_bracket_of_vanishing_arm_gives_the_pin_result() {
+        let states = &states_at(&linkage(WATT, "watt"), &[0.0])[0];
+        let pinned = WATT.replacen(
+            r#"links = ["bellcrank.C", "second-coupler.start"]"#,
+            r#"links = ["bellcrank.end", "second-coupler.start"]"#,
+            1,
+        );
+        assert_ne!(pinned, WATT);
+        let pin = frequencies(&frozen_model(&linkage(&pinned, "pin"), 1).unwrap(), states, 4);
+        let mut errors = Vec::new();
+        for delta_mm in [10.0, 1.0, 0.1] {
+            let text = WATT.replacen(r#"at = ["-100 mm", "100 mm"]"#, &format!(r#"at = ["220 mm", "{delta_mm} mm"]"#), 1);
+            let model = frozen_model(&linkage(&text, "bracket"), 1).unwrap();
+            assert_eq!(model.joint_rows.len(), 2);
+            errors.push(max_relative(&frequencies(&model, states, 4), &pin));
+        }
+        eprintln!("pin {pin:?}; bracket δ = 10, 1, 0.1 mm: largest relative differences {errors:?}");
+        assert!(errors[1] < 0.2 * errors[0] && errors[2] < 0.2 * errors[1], "{errors:?}");
+        assert!(errors[2] < 1e-3, "{errors:?}");
+    }
+
+    /// The Watt II's bracket against a hand-built equivalent: the bell crank as two rigid beams
+    /// welded at O4 (the second, O4 → C, at 135° and of negligible mass: the bracket is
+    /// massless). The weld's kinematics places the arm, and both models give the same
+    /// frequencies over the turn.
+    #[test]
+    fn the_watt_bracket_equals_a_welded_rigid_arm() {
+        let welded = WATT.replacen(r#"points = [{ name = "C", at = ["-100 mm", "100 mm"] }]"#, "", 1).replacen(
+            r#"links = ["bellcrank.C", "second-coupler.start"]"#,
+            r#"links = ["arm.end", "second-coupler.start"]"#,
+            1,
+        ) + r#"
+[[link]]
+name = "arm"
+length = 0.14142135623730950
+rigid = true
+density = "1e-6 kg/m^3"
+
+[[joint]]
+name = "W"
+type = "weld"
+links = ["bellcrank.start", "arm.start"]
+at = ["300 mm", "0 mm"]
+angle = "135 deg"
+"#;
+        let (bracket, weld) = (linkage(WATT, "watt"), linkage(&welded, "welded"));
+        let ts: Vec<f64> = (0..6).map(|i| 0.2 / 6.0 * i as f64).collect();
+        let (sb, sw) = (states_at(&bracket, &ts), states_at(&weld, &ts));
+        let (mb, mw) = (frozen_model(&bracket, 1).unwrap(), frozen_model(&weld, 1).unwrap());
+        let mut worst: f64 = 0.0;
+        for (b, w) in sb.iter().zip(&sw) {
+            for (x, y) in b.iter().zip(w) {
+                assert!((x.angle - y.angle).abs() < 1e-12, "the weld's kinematics moves the other links the same");
+            }
+            let arm = w[5];
+            assert!((arm.angle - w[2].angle - 0.75 * std::f64::consts::PI).abs() < 1e-12);
+            worst = worst.max(max_relative(&frequencies(&mb, b, 6), &frequencies(&mw, w, 6)));
+        }
+        eprintln!("bracket vs welded arm, lowest 6 frequencies at 6 instants: largest relative difference {worst:e}");
+        assert!(worst < 1e-9, "{worst:e}");
+    }
+
+    const L_FRAME: &str = r#"
+title = "welded L-frame"
+[material]
+density = "2700 kg/m^3"
+youngs_modulus = "70 GPa"
+[section]
+width = "25 mm"
+depth = "4 mm"
+[[link]]
+name = "post"
+length = "300 mm"
+elements = 2
+[[link]]
+name = "arm"
+length = "200 mm"
+elements = 2
+[[joint]]
+name = "root"
+type = "weld"
+links = ["ground", "post.start"]
+at = ["0 mm", "0 mm"]
+angle = "0 deg"
+[[joint]]
+name = "corner"
+type = "weld"
+links = ["post.end", "arm.start"]
+at = ["300 mm", "0 mm"]
+angle = "90 deg"
+"#;
+
+    /// A welded L-frame, clamped by a weld to the ground, the arm welded upright at the post's
+    /// end: a static tip load (F_x, F_y) against Castigliano's closed form (bending and axial
+    /// energy of both members). Quintic elements hold the cubic deflection exactly, so the
+    /// two agree to round-off.
+    #[test]
+    fn a_welded_l_frame_deflects_as_the_closed_form() {
+        let lk = linkage(L_FRAME, "l-frame");
+        let states = &states_at(&lk, &[0.0])[0];
+        assert!((states[1].angle - std::f64::consts::FRAC_PI_2).abs() < 1e-13 && (states[1].start[0] - 0.3).abs() < 1e-14);
+        let model = frozen_model(&lk, 2).unwrap();
+        let (post, arm) = (&model.elements[model.links[0].elements.end - 1], &model.elements[model.links[1].elements.start]);
+        assert_eq!(post.dofs[4..7], arm.dofs[0..3], "the corner shares U, V and the rotation");
+        assert!(post.dofs[7].is_some() && arm.dofs[3].is_some(), "each keeps its curvature at the weld");
+        assert!(
+            model.elements[0].dofs[..3].iter().all(Option::is_none) && model.elements[0].dofs[3].is_some(),
+            "clamped root"
+        );
+        let (k, _, t) = reduced(&model, states);
+        assert_eq!(t.ncols(), model.dofs, "no constraints");
+        let (fx, fy) = (3.0, -2.0);
+        let at = |label: &str| {
+            model
+                .labels
+                .iter()
+                .position(|l| l == label)
+                .unwrap_or_else(|| panic!("{label}: {:?}", model.labels))
+        };
+        let (u, v) = (at("arm.end.U"), at("arm.end.V"));
+        let mut f = DVector::zeros(model.dofs);
+        f[u] = fx;
+        f[v] = fy;
+        let x = k.lu().solve(&f).unwrap();
+        let (a, b) = (0.3, 0.2);
+        let (ei, ea) = (model.links[0].ei, model.links[0].ea);
+        let dx = (-b * fy * a * a / 2.0 + b * b * fx * a) / ei + fx * b.powi(3) / (3.0 * ei) + fx * a / ea;
+        let dy = (fy * a.powi(3) / 3.0 - b * fx * a * a / 2.0) / ei + fy * b / ea;
+        eprintln!("L-frame tip: ked ({:e}, {:e}) m, closed form ({dx:e}, {dy:e}) m", x[u], x[v]);
+        assert!((x[u] - dx).abs() < 1e-9 * dx.abs() && (x[v] - dy).abs() < 1e-9 * dx.abs(), "{} {}", x[u], x[v]);
+    }
+
+    /// The Whitworth's block rides on the crank pin, which the rigidly driven crank holds; its
+    /// contact row on the rigid slotted link then holds that link's rotation, and with it every
+    /// slotted DOF, whatever the contact's position.
+    #[test]
+    fn the_whitworth_contact_holds_the_rigid_slotted_link() {
+        let lk = linkage(WHITWORTH, "whitworth");
+        let model = frozen_model(&lk, 1).unwrap();
+        assert_eq!(model.joint_rows.len(), 1);
+        assert_eq!(model.joint_rows[0].joint(), "slot");
+        let slotted: Vec<usize> = model.elements[model.links[1].elements.clone()]
+            .iter()
+            .flat_map(|e| e.dofs.iter().flatten().copied())
+            .collect();
+        assert!(!slotted.is_empty());
+        for states in states_at(&lk, &[0.0, 0.11, 0.23, 0.37]) {
+            let (_, _, t) = reduced(&model, &states);
+            for &d in &slotted {
+                assert!(t.row(d).amax() < 1e-12, "{} moves", model.labels[d]);
+            }
+        }
+    }
+
+    fn flexible_whitworth(elements: usize) -> Linkage {
+        let text = WHITWORTH.replacen(
+            "name = \"slotted\"\nlength = \"200 mm\"\nrigid = true",
+            &format!("name = \"slotted\"\nlength = \"200 mm\"\nelements = {elements}"),
+            1,
+        );
+        assert_ne!(text, WHITWORTH);
+        linkage(&text, "whitworth-flexible")
+    }
+
+    /// The contact row's rates are the time derivatives of its coefficients along the motion:
+    /// central differences over the generic kinematics with h = 2e-5 s (period 0.5 s), on a
+    /// flexible slotted link (the contact runs through its elements' shape functions).
+    #[test]
+    fn the_moving_contact_rates_match_finite_differences() {
+        let lk = flexible_whitworth(4);
+        let model = frozen_model(&lk, 1).unwrap();
+        let row = &model.joint_rows[0];
+        let dofs = row.dofs();
+        let eval = |states: &[LinkState]| {
+            let mut g = vec![[0.0; 3]; model.dofs];
+            row.coefficients(states, |d, v| (0..3).for_each(|i| g[d][i] += v[i]));
+            g
+        };
+        let h = 2e-5;
+        let mut worst = [0.0f64; 2];
+        for t0 in [0.03, 0.1, 0.17, 0.29, 0.41] {
+            let s = states_at(&lk, &[t0 - h, t0, t0 + h]);
+            let (gm, g0, gp) = (eval(&s[0]), eval(&s[1]), eval(&s[2]));
+            let scale = dofs.iter().map(|&d| g0[d][1].abs().max(g0[d][2].abs() / 10.0)).fold(1.0, f64::max);
+            for &d in &dofs {
+                let fd1 = (gp[d][0] - gm[d][0]) / (2.0 * h);
+                let fd2 = (gp[d][0] - 2.0 * g0[d][0] + gm[d][0]) / (h * h);
+                worst[0] = worst[0].max((fd1 - g0[d][1]).abs() / scale);
+                worst[1] = worst[1].max((fd2 - g0[d][2]).abs() / (10.0 * scale));
+            }
+        }
+        eprintln!("contact rates vs central differences, relative: ġ {:e}, g̈ {:e}", worst[0], worst[1]);
+        assert!(worst[0] < 1e-6 && worst[1] < 1e-4, "{worst:?}");
+    }
+
+    /// With a flexible slotted link the contact is a support that moves along it: the lowest
+    /// frequencies change over the turn, continuously (every 2°; at the largest step between
+    /// neighbours, eight steps in between shrink it at least threefold: a jump would stay), also
+    /// where the contact passes from one element to the next; and they converge with the mesh
+    /// of the slotted link.
+    #[test]
+    fn the_whitworth_frequencies_are_continuous_over_the_turn_and_converge() {
+        let lk = flexible_whitworth(4);
+        let model = frozen_model(&lk, 1).unwrap();
+        let period = 0.5;
+        let ts: Vec<f64> = (0..180).map(|i| period * i as f64 / 180.0).collect();
+        let f: Vec<Vec<f64>> = states_at(&lk, &ts).iter().map(|s| frequencies(&model, s, 3)).collect();
+        for mode in 0..3 {
+            let series: Vec<f64> = f.iter().map(|v| v[mode]).collect();
+            let (lo, hi) = series.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+            let (at, jump) = series
+                .windows(2)
+                .enumerate()
+                .map(|(i, w)| (i, (w[1] - w[0]).abs()))
+                .fold((0, 0.0), |b, x| if x.1 > b.1 { x } else { b });
+            let fine: Vec<f64> = (0..=8).map(|k| ts[at] + (ts[at + 1] - ts[at]) * k as f64 / 8.0).collect();
+            let refined: Vec<f64> = states_at(&lk, &fine).iter().map(|s| frequencies(&model, s, 3)[mode]).collect();
+            let fine_jump = refined.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+            eprintln!(
+                "mode {mode}: {lo:.3} to {hi:.3} Hz over the turn, largest step between 2° neighbours {jump:.4} Hz at t = {:.4} s, \
+                 {fine_jump:.4} Hz in eight steps between them",
+                ts[at]
+            );
+            assert!(
+                hi > lo && fine_jump < jump / 3.0,
+                "mode {mode}: range {lo}..{hi}, jump {jump}, refined {fine_jump}"
+            );
+        }
+        let t = [0.1];
+        let meshes: Vec<Vec<f64>> = [2, 4, 8, 16]
+            .iter()
+            .map(|&n| {
+                let lk = flexible_whitworth(n);
+                frequencies(&frozen_model(&lk, 1).unwrap(), &states_at(&lk, &t)[0], 3)
+            })
+            .collect();
+        let errors: Vec<f64> = meshes[..3].iter().map(|m| max_relative(m, &meshes[3])).collect();
+        eprintln!("slotted elements 2, 4, 8 against 16: largest relative difference of the lowest 3: {errors:?}");
+        assert!(errors[1] < errors[0] && errors[2] < errors[1] && errors[2] < 1e-3, "{errors:?}");
     }
 }

@@ -1,5 +1,7 @@
 //! Constraints: axial rigidity (thesis App. E, E.29–E.47, generalised to n elements per
-//! link) and rigid links, as linear conditions G(θ) S = 0 on the global DOFs, eliminated by
+//! link), rigid links, oblique ground guides and the joints' own rows (brackets, sliders on
+//! moving guides: [`crate::assembly::JointRow`]), as linear conditions G(t) S = 0 on the
+//! global DOFs, eliminated by
 //! S = [T] S_r with [T] = [I; −G_D⁻¹ G_I] (E.29).
 //!
 //! The independent coordinates S_r are a subset of the global DOFs chosen by complete
@@ -10,7 +12,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::assembly::Model;
+use crate::assembly::{JointRow, Model};
 use crate::kinematics::LinkState;
 
 /// One term of a constraint row: `coef · S[dof]`, with `coef` from the link's angle.
@@ -28,6 +30,9 @@ struct Term {
 #[derive(Clone, Debug, Default)]
 pub struct Constraints {
     rows: Vec<Vec<Term>>,
+    /// The joints' rows (brackets, sliders on moving guides), after `rows`: their coefficients
+    /// and rates come from [`JointRow::coefficients`].
+    joint_rows: Vec<JointRow>,
 }
 
 impl Constraints {
@@ -95,15 +100,18 @@ impl Constraints {
             ]);
         }
         rows.retain(|r: &Vec<Term>| !r.is_empty());
-        Constraints { rows }
+        Constraints {
+            rows,
+            joint_rows: model.joint_rows.clone(),
+        }
     }
 
     pub fn is_empty(&self) -> bool {
-        self.rows.is_empty()
+        self.len() == 0
     }
 
     pub fn len(&self) -> usize {
-        self.rows.len()
+        self.rows.len() + self.joint_rows.len()
     }
 
     /// G at a configuration, each row scaled to a largest entry of 1 (scaling rows does not
@@ -116,6 +124,11 @@ impl Constraints {
                 let (s, c) = states[t.link].angle.sin_cos();
                 g[(r, t.dof)] += t.a + t.b * c + t.c * s;
             }
+        }
+        for (k, row) in self.joint_rows.iter().enumerate() {
+            row.coefficients(states, |dof, [v, _, _]| g[(self.rows.len() + k, dof)] += v);
+        }
+        for r in 0..self.len() {
             let scale = g.row(r).amax();
             if scale > 0.0 {
                 g.row_mut(r).scale_mut(1.0 / scale);
@@ -139,6 +152,14 @@ impl Constraints {
                 g1[(r, t.dof)] += d * st.omega;
                 g2[(r, t.dof)] += d * st.alpha + dd * st.omega * st.omega;
             }
+        }
+        for (k, row) in self.joint_rows.iter().enumerate() {
+            let r = self.rows.len() + k;
+            row.coefficients(states, |dof, [v, d, dd]| {
+                g[(r, dof)] += v;
+                g1[(r, dof)] += d;
+                g2[(r, dof)] += dd;
+            });
         }
     }
 }

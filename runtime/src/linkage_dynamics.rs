@@ -25,7 +25,8 @@
 //! one square solve per configuration with the Jacobian of the kinematics (regular wherever the
 //! kinematics is). The multipliers are the reactions: for a pin with Φ = P_a − P_b, λ is the
 //! force of the first body on the second; for a slider, −λ₁ n is that force (normal to the
-//! guide, acting at the slider's point) and −L λ₂ the moment; for a drive row L(φ − φ_ref − θ),
+//! guide, acting at the slider's point) and −L λ₂ the moment; for a weld, λ₁, λ₂ as a pin's and
+//! −L λ₃ (its angle row) the moment; for a drive row L(φ − φ_ref − θ),
 //! −L λ is the torque of the driver on the driven link (and its opposite on the reference).
 //! Joints are frictionless.
 //!
@@ -132,7 +133,7 @@ impl AxialProfile {
 pub struct Reaction {
     /// Force, global axes, N.
     pub force: Vec2,
-    /// Pure moment of a slider's guide, N·m (0 for a pin).
+    /// Pure moment of a slider's guide or a weld, N·m (0 for a pin).
     pub moment: f64,
     /// Where the force acts: the pin, or the slider's point on the guide, m.
     pub at: Vec2,
@@ -231,6 +232,12 @@ pub fn loads(solver: &Solver, masses: &[BodyMass], c: &Configuration) -> Result<
                 JointKind::Revolute => Reaction {
                     force: [l1, l2],
                     moment: 0.0,
+                    at: positions[j],
+                },
+                // A weld's angle row L(φ_b − φ_a − α) carries the moment, as a drive's does.
+                JointKind::Weld { .. } => Reaction {
+                    force: [l1, l2],
+                    moment: -l * solver.weld_row(j).map_or(0.0, |r| lambda[r]),
                     at: positions[j],
                 },
                 JointKind::Prismatic { angle } => {

@@ -19,6 +19,7 @@
 //!
 //! - pin: P_a − P_b = 0 (two rows), P = r + A(φ) s;
 //! - slider: n_a · (P_b − P_a) = 0 with n_a the guide's normal, and L (φ_b − φ_a − α_guide) = 0;
+//! - weld: the pin's two rows, and L (φ_b − φ_a − α_weld) = 0 (after the drives' rows);
 //! - drive: L (φ_link − φ_ref − θ(t)) = 0,
 //!
 //! with L the linkage's [length scale](crate::topology::Linkage::length_scale). The
@@ -150,9 +151,17 @@ impl<'a> Solver<'a> {
             match joint.kind {
                 JointKind::Revolute => rows.extend([Row::Pin { joint: j, axis: 0 }, Row::Pin { joint: j, axis: 1 }]),
                 JointKind::Prismatic { .. } => rows.extend([Row::SlideNormal { joint: j }, Row::SlideAngle { joint: j }]),
+                JointKind::Weld { .. } => rows.extend([Row::Pin { joint: j, axis: 0 }, Row::Pin { joint: j, axis: 1 }]),
             }
         }
         rows.extend((0..linkage.drives.len()).map(|d| Row::Drive { drive: d }));
+        // A weld's angle row after the drives, so that every joint keeps two rows in joint
+        // order (the multiplier layout of `joint_row`).
+        for (j, joint) in linkage.joints.iter().enumerate() {
+            if let JointKind::Weld { .. } = joint.kind {
+                rows.push(Row::SlideAngle { joint: j });
+            }
+        }
         Solver {
             linkage,
             rows,
@@ -189,6 +198,13 @@ impl<'a> Solver<'a> {
     }
     pub fn drive_row(&self, d: usize) -> usize {
         2 * self.linkage.joints.len() + d
+    }
+    /// The angle row of weld `j` (after the drives, in joint order), `None` if `j` is no weld.
+    pub fn weld_row(&self, j: usize) -> Option<usize> {
+        self.rows
+            .iter()
+            .position(|r| *r == Row::SlideAngle { joint: j })
+            .filter(|&i| i >= self.drive_row(self.linkage.drives.len()))
     }
 
     fn pose(q: &DVector<f64>, body: Body) -> (Vec2, f64) {
@@ -286,7 +302,7 @@ impl<'a> Solver<'a> {
 
     fn guide_angle(&self, joint: usize) -> f64 {
         match self.linkage.joints[joint].kind {
-            JointKind::Prismatic { angle } => angle,
+            JointKind::Prismatic { angle } | JointKind::Weld { angle } => angle,
             JointKind::Revolute => 0.0,
         }
     }
@@ -507,8 +523,8 @@ impl<'a> Solver<'a> {
                         }
                         // A pin without a position is where its other link, once placed, has it.
                         let at = match (j.kind, other.body) {
-                            (JointKind::Revolute, Body::Ground) => Some(other.point),
-                            (JointKind::Revolute, Body::Link(o)) => j.assembly.or_else(|| {
+                            (JointKind::Revolute | JointKind::Weld { .. }, Body::Ground) => Some(other.point),
+                            (JointKind::Revolute | JointKind::Weld { .. }, Body::Link(o)) => j.assembly.or_else(|| {
                                 placed[o].map(|(r, phi)| {
                                     let p = rot(phi, other.point);
                                     [r[0] + p[0], r[1] + p[1]]
@@ -522,7 +538,7 @@ impl<'a> Solver<'a> {
                         if let (Some(at), false) = (at, on_guide) {
                             pairs.push((me.point, at));
                         }
-                        if let JointKind::Prismatic { angle: g } = j.kind {
+                        if let JointKind::Prismatic { angle: g } | JointKind::Weld { angle: g } = j.kind {
                             let other_angle = match other.body {
                                 Body::Ground => Some(0.0),
                                 Body::Link(o) => placed[o].map(|p| p.1),

@@ -79,7 +79,7 @@ pub fn write_kinematics(path: &Path, out: &Path, steps: usize) -> Result<Kinemat
     let mut forces = String::from("t_s");
     for j in &linkage.joints {
         write!(forces, ",{0}_Fx_N,{0}_Fy_N", j.name).expect("string");
-        if matches!(j.kind, crate::topology::JointKind::Prismatic { .. }) {
+        if matches!(j.kind, crate::topology::JointKind::Prismatic { .. } | crate::topology::JointKind::Weld { .. }) {
             write!(forces, ",{}_M_N_m", j.name).expect("string");
         }
     }
@@ -111,7 +111,7 @@ pub fn write_kinematics(path: &Path, out: &Path, steps: usize) -> Result<Kinemat
         }
         for (j, r) in linkage.joints.iter().zip(&l.reactions) {
             write!(forces, ",{:.9e},{:.9e}", r.force[0], r.force[1]).expect("string");
-            if matches!(j.kind, crate::topology::JointKind::Prismatic { .. }) {
+            if matches!(j.kind, crate::topology::JointKind::Prismatic { .. } | crate::topology::JointKind::Weld { .. }) {
                 write!(forces, ",{:.9e}", r.moment).expect("string");
             }
         }

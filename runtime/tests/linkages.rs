@@ -758,3 +758,62 @@ fn the_slider_crank_has_geometric_stiffness_from_the_generic_axial_force() {
     assert!(peaks[0] > 0.0 && (peaks[0] - peaks[1]).abs() > 1e-3 * peaks[0], "{peaks:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A weld: the Watt II's bell crank built of two rigid beams welded at O4, the second (O4 → C,
+/// 135° from the first) of negligible mass (1e-6 kg/m³), moves as the bracket of the scene does
+/// (to 1e-12), needs the same drive torque, balances power, and its weld carries C's force and
+/// the moment of that force about O4: the massless arm is in equilibrium, so the weld's force on
+/// it is R_C and its moment (r_C − r_O4) × R_C, with R_C the arm's force on the second coupler.
+#[test]
+fn a_welded_bell_crank_moves_and_loads_as_the_bracket_does() {
+    let text = std::fs::read_to_string(scenes().join("linkages").join("watt-ii-six-bar.toml")).unwrap();
+    let welded = text.replacen(r#"points = [{ name = "C", at = ["-100 mm", "100 mm"] }]"#, "", 1).replacen(
+        r#"links = ["bellcrank.C", "second-coupler.start"]"#,
+        r#"links = ["arm.end", "second-coupler.start"]"#,
+        1,
+    ) + r#"
+[[link]]
+name = "arm"
+length = 0.14142135623730950
+rigid = true
+density = "1e-6 kg/m^3"
+
+[[joint]]
+name = "W"
+type = "weld"
+links = ["bellcrank.start", "arm.start"]
+at = ["300 mm", "0 mm"]
+angle = "135 deg"
+"#;
+    let bracket = topology::scene::parse(&text, "watt").unwrap();
+    let weld = topology::scene::parse(&welded, "welded").unwrap_or_else(|e| panic!("{e}"));
+    let (sb, sw) = (Solver::new(&bracket), Solver::new(&weld));
+    let (tb, tw) = (sb.turn(360).unwrap(), sw.turn(360).unwrap());
+    let (mb, mw) = (body_masses(&bracket), body_masses(&weld));
+    let (jc, jw) = (weld.joint_index("C").unwrap(), weld.joint_index("W").unwrap());
+    let (mut motion, mut torque, mut force, mut moment): (f64, f64, f64, f64) = (0.0, 0.0, 0.0, 0.0);
+    let (mut tscale, mut fscale): (f64, f64) = (0.0, 0.0);
+    for (cb, cw) in tb.iter().zip(&tw) {
+        for k in 0..cb.q.len() {
+            motion = motion.max((cb.q[k] - cw.q[k]).abs());
+        }
+        let (lb, lw) = (loads(&sb, &mb, cb).unwrap(), loads(&sw, &mw, cw).unwrap());
+        tscale = tscale.max(lb.drive_torques[0].abs());
+        torque = torque.max((lb.drive_torques[0] - lw.drive_torques[0]).abs());
+        let (rc, rw) = (&lw.reactions[jc], &lw.reactions[jw]);
+        fscale = fscale.max(max_abs(&rc.force));
+        force = force.max(max_abs(&[rw.force[0] - rc.force[0], rw.force[1] - rc.force[1]]));
+        let arm = [rc.at[0] - rw.at[0], rc.at[1] - rw.at[1]];
+        moment = moment.max((rw.moment - (arm[0] * rc.force[1] - arm[1] * rc.force[0])).abs());
+    }
+    eprintln!(
+        "welded bell crank vs bracket: coordinates within {motion:.1e}, torque {torque:.1e} of {tscale:.3} N·m; \
+         weld force {force:.1e} N and moment {moment:.1e} N·m off the arm's balance (C's force up to {fscale:.2} N)"
+    );
+    assert!(motion <= 1e-12, "{motion:e}");
+    assert!(
+        torque <= 1e-9 * tscale && force <= 1e-9 * fscale && moment <= 1e-9 * fscale * 0.15,
+        "{torque:e} {force:e} {moment:e}"
+    );
+    power_balance(&sw, &mw, &tw);
+}

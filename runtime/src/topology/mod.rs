@@ -10,7 +10,8 @@
 //! - A **joint** joins a point of one body to a point of another (or to the ground):
 //!   [`JointKind::Revolute`] (a pin), or [`JointKind::Prismatic`] (the second body slides along
 //!   a guide line through the first body's point at a given angle in the first body's frame,
-//!   its x axis kept along the guide: a slider on a fixed or a moving guide).
+//!   its x axis kept along the guide: a slider on a fixed or a moving guide), or
+//!   [`JointKind::Weld`] (the points coincide and the angle between the two frames is fixed).
 //! - A **drive** prescribes the angle of a link relative to the ground or to another link as a
 //!   function of time ([`DriveLaw`]); a linkage may have several.
 //! - A **lumped mass** sits at a point of a link, or at a joint, carried then by the link
@@ -153,6 +154,20 @@ pub enum JointKind {
     /// (rad, in the first body's frame; for the ground, from the global x axis), and the second
     /// body's x axis stays along that line.
     Prismatic { angle: f64 },
+    /// A rigid weld: the two points coincide and the second body's x axis stays at `angle`
+    /// (rad) from the first body's (for the ground, from the global x axis). A ternary link
+    /// built of beams is beams welded together.
+    Weld { angle: f64 },
+}
+
+impl JointKind {
+    /// Its scalar equations: 2 for a pin or a slider, 3 for a weld.
+    pub fn equations(self) -> usize {
+        match self {
+            JointKind::Weld { .. } => 3,
+            JointKind::Revolute | JointKind::Prismatic { .. } => 2,
+        }
+    }
 }
 
 /// A joint between two bodies.
@@ -283,7 +298,7 @@ pub enum TopologyError {
     SelfJoint { joint: String, body: String },
     #[error(
         "the joints and drives give {equations} equations for the {unknowns} coordinates of {links} moving links (x, y, angle each): \
-         {}; the linkage is not driven exactly (Grübler: every moving link has 3 coordinates, a pin or slider removes 2, a drive 1)",
+         {}; the linkage is not driven exactly (Grübler: every moving link has 3 coordinates, a pin or slider removes 2, a weld 3, a drive 1)",
         if equations < unknowns { "a motion is left undriven — add a drive or a joint" } else { "more constraints than coordinates — remove a drive or joint" }
     )]
     Mobility { equations: usize, unknowns: usize, links: usize },
@@ -312,9 +327,9 @@ impl Linkage {
         self.joints.iter().position(|j| j.name == name)
     }
 
-    /// The number of scalar constraint equations: 2 per joint, 1 per drive.
+    /// The number of scalar constraint equations: 2 per pin or slider, 3 per weld, 1 per drive.
     pub fn equations(&self) -> usize {
-        2 * self.joints.len() + self.drives.len()
+        self.joints.iter().map(|j| j.kind.equations()).sum::<usize>() + self.drives.len()
     }
 
     /// Each link's distance from the ground in joints (a link pinned to the ground: 1), or

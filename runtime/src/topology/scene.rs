@@ -176,6 +176,7 @@ enum RawJointType {
     #[default]
     Revolute,
     Prismatic,
+    Weld,
 }
 
 #[derive(Debug, Deserialize)]
@@ -517,7 +518,7 @@ pub fn parse(text: &str, file: &str) -> Result<Linkage, LinkageSceneError> {
         let kind = match j.kind {
             RawJointType::Revolute => {
                 if let Some(a) = &j.angle {
-                    return Err(r.err(n, f("angle"), a.text(), "only a prismatic joint has a guide angle"));
+                    return Err(r.err(n, f("angle"), a.text(), "only a prismatic joint (its guide) or a weld has an angle"));
                 }
                 JointKind::Revolute
             }
@@ -529,6 +530,18 @@ pub fn parse(text: &str, file: &str) -> Result<Linkage, LinkageSceneError> {
                             n,
                             &f("angle"),
                             "a prismatic joint needs the guide's angle in the frame of its first link (ground: from the x axis)",
+                        ))
+                    }
+                },
+            },
+            RawJointType::Weld => JointKind::Weld {
+                angle: match &j.angle {
+                    Some(a) => r.quantity(n, &f("angle"), a, Dim::Angle)?,
+                    None => {
+                        return Err(r.missing(
+                            n,
+                            &f("angle"),
+                            "a weld needs the angle of its second link's axis from its first link's (ground: from the x axis)",
                         ))
                     }
                 },
