@@ -186,11 +186,11 @@ impl Jet {
     fn constant(v: f64) -> Jet {
         Jet([v, 0.0, 0.0])
     }
-    fn mul(self, o: Jet) -> Jet {
+    fn times(self, o: Jet) -> Jet {
         let ([a, ad, add], [b, bd, bdd]) = (self.0, o.0);
         Jet([a * b, ad * b + a * bd, add * b + 2.0 * ad * bd + a * bdd])
     }
-    fn add(self, o: Jet) -> Jet {
+    fn plus(self, o: Jet) -> Jet {
         Jet([self.0[0] + o.0[0], self.0[1] + o.0[1], self.0[2] + o.0[2]])
     }
     fn scale(self, k: f64) -> Jet {
@@ -272,13 +272,34 @@ pub enum JointRow {
     Trig { joint: &'static str, terms: Vec<TrigTerm> },
     /// A slider on a moving guide.
     Contact { joint: &'static str, contact: Box<Contact> },
+    /// A joint at a point of a flexible beam between the nodes of its mesh (on the axis at ξ,
+    /// or on an arm `arm` from there): the point's U (`axis` 0) or V (1) equals the beam's
+    /// displacement at ξ, R(θ) (u, w)(ξ), plus its rotation w'(ξ) times the arm, through the
+    /// shape functions of the element (start, length, DOFs) that holds ξ.
+    Embedded { joint: &'static str, embedded: Box<Embedded> },
+}
+
+/// See [`JointRow::Embedded`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Embedded {
+    /// The beam (index into [`Model::links`]) and its element kind.
+    pub beam: usize,
+    pub kind: Kind,
+    /// The element that holds the point: start ξ, length, DOFs as [`Element::dofs`].
+    pub element: (f64, f64, Vec<Option<usize>>),
+    /// The point's distance along the axis, and its arm from there, in the beam's frame.
+    pub xi: f64,
+    pub arm: Vec2,
+    /// The point's own DOF (U or V of its group) and which it is.
+    pub point: Option<usize>,
+    pub axis: usize,
 }
 
 impl JointRow {
     /// The joint that imposes it.
     pub fn joint(&self) -> &'static str {
         match self {
-            JointRow::Trig { joint, .. } | JointRow::Contact { joint, .. } => joint,
+            JointRow::Trig { joint, .. } | JointRow::Contact { joint, .. } | JointRow::Embedded { joint, .. } => joint,
         }
     }
 
@@ -293,6 +314,7 @@ impl JointRow {
                 };
                 contact.slider.iter().flatten().copied().chain(guide).collect()
             }
+            JointRow::Embedded { embedded: e, .. } => e.point.iter().chain(e.element.2.iter().flatten()).copied().collect(),
         };
         d.sort_unstable();
         d.dedup();
@@ -308,19 +330,57 @@ impl JointRow {
                 for t in terms {
                     let st = &states[t.link];
                     let (c, s) = Jet::cos_sin(Jet([st.angle, st.omega, st.alpha]));
-                    f(t.dof, Jet::constant(t.a).add(c.scale(t.b)).add(s.scale(t.c)).0);
+                    f(t.dof, Jet::constant(t.a).plus(c.scale(t.b)).plus(s.scale(t.c)).0);
+                }
+            }
+            JointRow::Embedded { embedded: e, .. } => {
+                let st = &states[e.beam];
+                let (c, s) = Jet::cos_sin(Jet([st.angle, st.omega, st.alpha]));
+                let (start, l, dofs) = (e.element.0, e.element.1, &e.element.2);
+                let x = (e.xi - start).clamp(0.0, l);
+                let (mut nu, mut nw, mut nwx) = ([0.0; 10], [0.0; 10], [0.0; 10]);
+                with_kernels!(e.kind, kern => {
+                    nu[..e.kind.dofs()].copy_from_slice(&kern::shape_u(l, x));
+                    nw[..e.kind.dofs()].copy_from_slice(&kern::shape_w(l, x));
+                    nwx[..e.kind.dofs()].copy_from_slice(&kern::shape_w_x(l, x));
+                });
+                // (R a)_x, (R a)_y of the arm.
+                let ra = [c.scale(e.arm[0]).plus(s.scale(-e.arm[1])), s.scale(e.arm[0]).plus(c.scale(e.arm[1]))];
+                if let Some(p) = e.point {
+                    f(p, [1.0, 0.0, 0.0]);
+                }
+                let per_node = e.kind.dofs_per_node();
+                for (i, dof) in dofs.iter().enumerate() {
+                    let Some(dof) = *dof else { continue };
+                    // A unit global DOF's local (u, w, w') at ξ: at a node's U, V through the
+                    // rotation (u, w) = (c U + s V, −s U + c V); a slope DOF as itself.
+                    let local = |n: &[f64; 10]| -> Jet {
+                        match i % per_node {
+                            0 => c.scale(n[i]).plus(s.scale(-n[i + 1])),
+                            1 => s.scale(n[i - 1]).plus(c.scale(n[i])),
+                            _ => Jet::constant(n[i]),
+                        }
+                    };
+                    let (u, w, psi) = (local(&nu), local(&nw), local(&nwx));
+                    // Global displacement R (u, w) plus ψ k × (R a).
+                    let g = if e.axis == 0 {
+                        c.times(u).plus(s.times(w).scale(-1.0)).plus(psi.times(ra[1]).scale(-1.0))
+                    } else {
+                        s.times(u).plus(c.times(w)).plus(psi.times(ra[0]))
+                    };
+                    f(dof, g.scale(-1.0).0);
                 }
             }
             JointRow::Contact { contact: k, .. } => {
                 let st = &states[k.guide];
                 let theta = Jet([st.angle, st.omega, st.alpha]);
-                let (cp, sp) = Jet::cos_sin(theta.add(Jet::constant(k.angle)));
+                let (cp, sp) = Jet::cos_sin(theta.plus(Jet::constant(k.angle)));
                 // The guide's normal n = (−sin φ, cos φ), φ = θ + α; the contact's distance s
                 // along the line from its point: s = (P_slider − P_point)·e, e = (cos φ, sin φ).
                 let slider = rigid_point(&states[k.slider_at.0], k.slider_at.1);
                 let origin = rigid_point(st, k.point);
                 let d: [Jet; 2] = [0, 1].map(|i| Jet([0, 1, 2].map(|r| slider[r][i] - origin[r][i])));
-                let s = d[0].mul(cp).add(d[1].mul(sp));
+                let s = d[0].times(cp).plus(d[1].times(sp));
                 if let Some(u) = k.slider[0] {
                     f(u, sp.scale(-1.0).0);
                 }
@@ -339,13 +399,13 @@ impl JointRow {
                         }
                         if let Some(p) = slope {
                             let arm = k.point[0] * k.angle.cos() + k.point[1] * k.angle.sin();
-                            f(*p, s.add(Jet::constant(arm)).scale(-1.0).0);
+                            f(*p, s.plus(Jet::constant(arm)).scale(-1.0).0);
                         }
                     }
                     GuideShape::Flexible { kind, elements } => {
                         // Along the axis (α = 0 or π, the point on it): n·δ = cos α · w(ξ).
                         let dir = k.angle.cos();
-                        let xi = s.scale(dir).add(Jet::constant(k.point[0]));
+                        let xi = s.scale(dir).plus(Jet::constant(k.point[0]));
                         let length: f64 = elements.iter().map(|e| e.1).sum();
                         let tol = 1e-9 * length;
                         let (c, sn) = Jet::cos_sin(theta);
@@ -365,17 +425,17 @@ impl JointRow {
                         let mut shape = [Jet::default(); 10];
                         with_kernels!(*kind, kern => {
                             let (n0, n1, n2) = (kern::shape_w(l, x), kern::shape_w_x(l, x), kern::shape_w_xx(l, x));
-                            for i in 0..kind.dofs() {
+                            for (i, n) in shape[..kind.dofs()].iter_mut().enumerate() {
                                 // N(ξ(t)): Ṅ = N' ξ̇, N̈ = N'' ξ̇² + N' ξ̈.
-                                shape[i] = Jet([n0[i], n1[i] * xi.0[1], n2[i] * xi.0[1] * xi.0[1] + n1[i] * xi.0[2]]);
+                                *n = Jet([n0[i], n1[i] * xi.0[1], n2[i] * xi.0[1] * xi.0[1] + n1[i] * xi.0[2]]);
                             }
                         });
                         for (i, dof) in dofs.iter().enumerate() {
                             let Some(dof) = *dof else { continue };
                             // Local (u, w) = (c U + s V, −s U + c V) at each node.
                             let g = match i % per_node {
-                                0 => shape[i].mul(c).add(shape[i + 1].mul(sn).scale(-1.0)),
-                                1 => shape[i - 1].mul(sn).add(shape[i].mul(c)),
+                                0 => shape[i].times(c).plus(shape[i + 1].times(sn).scale(-1.0)),
+                                1 => shape[i - 1].times(sn).plus(shape[i].times(c)),
                                 _ => shape[i],
                             };
                             f(dof, g.scale(-dir).0);
@@ -507,12 +567,14 @@ impl Model {
     /// `mechanism` gives the link states of the beams, in the linkage's order of beams; the
     /// lengths must agree with the topology's.
     ///
-    /// A joint between a flexible beam's ends, on its axis (a ternary beam), and the root of a
-    /// bracket on it must fall on a node of the beam's uniform mesh. Not yet in the elastic
-    /// model (refused with the link or joint named): joints between mesh nodes, blocks joined
+    /// A joint between a flexible beam's ends, on its axis (a ternary beam), that falls on a
+    /// node of the beam's uniform mesh shares that node; between nodes (or a bracket whose
+    /// projection falls there) it is held to the element there by two [`JointRow::Embedded`]
+    /// rows. Not yet in the elastic model (refused with the link or joint named): blocks joined
     /// at more than one point, welds on blocks or brackets, guides that are blocks, beams
     /// sliding on a moving guide, flexible guides whose line is not their axis, and drives
-    /// relative to a moving link.
+    /// relative to a moving link other than rigid ones between two pinned beams (such a drive
+    /// locks the pin's relative rotation: the two sections there share w', as at a weld).
     pub fn from_linkage(linkage: &Linkage, options: &ModelOptions, mechanism: AnyMechanism) -> Result<Model, String> {
         let start_crank = match linkage.drives.first().map(|d| d.law.at(0.0)) {
             Some(Some([a, _, _])) => a,
@@ -597,6 +659,8 @@ impl Layout {
         // Joint points off a beam's nodes ride on rigid arms (brackets) from a node: (site,
         // link, node, arm from the node in the link's frame).
         let mut brackets: Vec<(usize, usize, usize, Vec2)> = Vec::new();
+        // Joint points of a flexible beam that fall between its nodes: (site, link, ξ, arm).
+        let mut embedded: Vec<(usize, usize, f64, Vec2)> = Vec::new();
         let mut joint_sites = Vec::new();
         for j in &linkage.joints {
             let mut pair = [0; 2];
@@ -632,11 +696,17 @@ impl Layout {
                         } else if at_node(x) && !(on_axis && inside) {
                             node_of(x)
                         } else {
-                            return Err(format!(
-                                "joint '{}': '{}' of link '{}' falls between the nodes of its {} elements on its axis \
-                                 (joints between mesh nodes are not yet in the elastic model: choose the elements so that a node falls there)",
-                                j.name, side.label, link.name, n
-                            ));
+                            // Between two nodes: held to the element there (a row per axis).
+                            if matches!(j.kind, JointKind::Weld { .. }) {
+                                return Err(format!(
+                                    "joint '{}': the elastic model welds beams at their nodes only ('{}' of link '{}' is between nodes)",
+                                    j.name, side.label, link.name
+                                ));
+                            }
+                            if !embedded.iter().any(|e| e.0 == site) {
+                                embedded.push((site, i, x, [side.point[0] - x, side.point[1]]));
+                            }
+                            continue;
                         };
                         if !brackets.iter().any(|b| b.0 == site) {
                             let arm = [side.point[0] - length * node as f64 / n as f64, side.point[1]];
@@ -651,7 +721,9 @@ impl Layout {
                     }
                     _ => {}
                 }
-                if matches!(j.kind, JointKind::Weld { .. }) && (matches!(link.kind, LinkKind::Block { .. }) || brackets.iter().any(|b| b.0 == site)) {
+                if matches!(j.kind, JointKind::Weld { .. })
+                    && (matches!(link.kind, LinkKind::Block { .. }) || brackets.iter().any(|b| b.0 == site) || embedded.iter().any(|e| e.0 == site))
+                {
                     return Err(format!(
                         "joint '{}': the elastic model welds beams at their nodes only ('{}' of link '{}')",
                         j.name, side.label, link.name
@@ -682,6 +754,31 @@ impl Layout {
                 turn_parent[a.max(b)] = a.min(b);
             }
         }
+        // A rigid drive between two moving beams locks their relative rotation at the pin that
+        // joins them: their sections there turn together, as at a weld.
+        for d in &linkage.drives {
+            let Body::Link(r) = d.relative_to else { continue };
+            let (driven, reference) = (Body::Link(d.link), Body::Link(r));
+            let pin =
+                linkage.joints.iter().zip(&joint_sites).find(|(j, _)| {
+                    j.kind == JointKind::Revolute && ((j.a.body, j.b.body) == (driven, reference) || (j.a.body, j.b.body) == (reference, driven))
+                });
+            let beams_both = linkage.links[d.link].beam().is_some() && linkage.links[r].beam().is_some();
+            match (options.drive_mode, pin) {
+                (DriveMode::Free, _) => {}
+                (DriveMode::Rigid, Some((_, s))) if beams_both => {
+                    let (a, b) = (root(&mut turn_parent, s[0]), root(&mut turn_parent, s[1]));
+                    turn_parent[a.max(b)] = a.min(b);
+                }
+                _ => {
+                    return Err(format!(
+                        "drive '{}': a drive relative to a moving link is in the elastic model only rigid, between two beams pinned to each other \
+                         (here '{}' relative to '{}', drive mode {:?})",
+                        d.name, linkage.links[d.link].name, linkage.links[r].name, options.drive_mode
+                    ))
+                }
+            }
+        }
         let group: Vec<usize> = (0..sites.len()).map(|i| root(&mut parent, i)).collect();
         let turn: Vec<usize> = (0..sites.len()).map(|i| root(&mut turn_parent, i)).collect();
         let welded = |site: usize| (0..sites.len()).any(|i| i != site && turn[i] == turn[site]);
@@ -689,11 +786,6 @@ impl Layout {
         // A rigid beam rigidly driven from a ground pin is elastically fixed, and so is every
         // group it touches.
         let ground_driven = |i: usize| linkage.drives.iter().position(|d| d.link == i && d.relative_to == Body::Ground);
-        for d in &linkage.drives {
-            if d.relative_to != Body::Ground {
-                return Err(format!("drive '{}': drives relative to a moving link are not yet in the elastic model", d.name));
-            }
-        }
         let fixed_beam: Vec<bool> = beams
             .iter()
             .enumerate()
@@ -947,6 +1039,31 @@ impl Layout {
                         terms,
                     });
                 }
+            }
+        }
+        // Points between a flexible beam's nodes: held to the element that holds them.
+        for &(site, li, xi, arm) in &embedded {
+            let Some(uv) = group_dofs[group[site]] else { continue };
+            let b = beam_of(li);
+            let els = &elements[links[b].elements.clone()];
+            let tol = 1e-9 * links[b].length;
+            let el = els
+                .iter()
+                .find(|e| xi >= e.start - tol && xi <= e.start + e.length + tol)
+                .expect("ξ lies on the beam");
+            for (axis, point) in uv.into_iter().enumerate() {
+                joint_rows.push(JointRow::Embedded {
+                    joint: group_name(group[site]),
+                    embedded: Box::new(Embedded {
+                        beam: b,
+                        kind: links[b].kind,
+                        element: (el.start, el.length, el.dofs.clone()),
+                        xi,
+                        arm,
+                        point,
+                        axis,
+                    }),
+                });
             }
         }
         // Sliders on a moving guide: one row each through the guide's motion at the contact.
@@ -1576,8 +1693,29 @@ points",
 points",
             1,
         );
-        let err = layout(&bad, "stephenson-3").unwrap_err();
-        assert!(err.contains("joint 'C'") && err.contains("3 elements"), "{err}");
+        let between = layout(&bad, "stephenson-3").unwrap();
+        assert_eq!(between.joint_rows.len(), 2, "C between the coupler's nodes is held by two rows");
+        assert!(between.joint_rows.iter().all(|r| r.joint() == "C" && matches!(r, JointRow::Embedded { .. })));
+    }
+
+    /// The Stephenson III's C at the coupler's middle, between the nodes of an odd mesh (held
+    /// to the element by its shape functions) or on the middle node of an even one: the lowest
+    /// frequencies at the linkage's states at t = 0 converge to the same values either way.
+    #[test]
+    fn a_pin_between_mesh_nodes_converges_to_the_pin_on_a_node() {
+        let text = include_str!("../scenes/linkages/stephenson-iii-six-bar.toml");
+        let states = &states_at(&linkage(text, "stephenson"), &[0.0])[0];
+        let with = |n: usize| {
+            let edited = text.replacen("elements = 4\npoints", &format!("elements = {n}\npoints"), 1);
+            let model = frozen_model(&linkage(&edited, "stephenson"), 4).unwrap();
+            assert_eq!(model.joint_rows.len(), if n % 2 == 1 { 2 } else { 0 }, "{n}");
+            frequencies(&model, states, 4)
+        };
+        let reference = with(16);
+        let odd: Vec<f64> = [3, 5, 9].iter().map(|&n| max_relative(&with(n), &reference)).collect();
+        let even: Vec<f64> = [4, 8].iter().map(|&n| max_relative(&with(n), &reference)).collect();
+        eprintln!("Stephenson coupler, C between nodes (3, 5, 9 elements) {odd:?}, on a node (4, 8) {even:?}, against 16");
+        assert!(odd[1] < odd[0] && odd[2] < odd[1] && odd[2] < 1e-3, "{odd:?}");
     }
 
     // Brackets, welds and sliders on moving guides (issue 12, part j): models at frozen link
@@ -1779,6 +1917,72 @@ angle = "135 deg"
         }
         eprintln!("bracket vs welded arm, lowest 6 frequencies at 6 instants: largest relative difference {worst:e}");
         assert!(worst < 1e-9, "{worst:e}");
+    }
+
+    /// A rigid motor between two beams locks their pin: the model of an arm whose forearm is
+    /// driven relative to the upper arm is that of the two welded at the drive's angle.
+    #[test]
+    fn a_rigid_drive_relative_to_a_moving_beam_is_a_weld_at_its_pin() {
+        let driven = r#"
+title = "two-link arm"
+[material]
+density = "2700 kg/m^3"
+youngs_modulus = "70 GPa"
+[section]
+width = "25 mm"
+depth = "4 mm"
+[[link]]
+name = "upper"
+length = "300 mm"
+[[link]]
+name = "fore"
+length = "200 mm"
+[[joint]]
+name = "shoulder"
+links = ["ground", "upper.start"]
+at = ["0 mm", "0 mm"]
+[[joint]]
+name = "elbow"
+links = ["upper.end", "fore.start"]
+at = ["300 mm", "0 mm"]
+[[drive]]
+name = "shoulder-motor"
+link = "upper"
+speed = "60 rpm"
+[[drive]]
+name = "elbow-motor"
+link = "fore"
+relative_to = "upper"
+speed = "30 rpm"
+start_angle = "30 deg"
+"#;
+        let welded = driven
+            .replacen("name = \"elbow\"\n", "name = \"elbow\"\ntype = \"weld\"\nangle = \"30 deg\"\n", 1)
+            .replacen(
+                "[[drive]]\nname = \"elbow-motor\"\nlink = \"fore\"\nrelative_to = \"upper\"\nspeed = \"30 rpm\"\nstart_angle = \"30 deg\"\n",
+                "",
+                1,
+            );
+        assert!(welded.contains("weld") && !welded.contains("elbow-motor"));
+        let (a, b) = (linkage(driven, "driven"), linkage(&welded, "welded"));
+        let states = &states_at(&a, &[0.0])[0];
+        assert!((states[1].angle - 30f64.to_radians()).abs() < 1e-13);
+        let (ma, mb) = (frozen_model(&a, 3).unwrap(), frozen_model(&b, 3).unwrap());
+        assert_eq!(ma.dofs, mb.dofs, "{:?} {:?}", ma.labels, mb.labels);
+        let elbow = |m: &Model| (m.elements[m.links[0].elements.end - 1].dofs[6], m.elements[m.links[1].elements.start].dofs[2]);
+        assert!(elbow(&ma).0.is_some() && elbow(&ma).0 == elbow(&ma).1, "the elbow's sections turn together");
+        let (fa, fb) = (frequencies(&ma, states, 5), frequencies(&mb, states, 5));
+        assert!(max_relative(&fa, &fb) < 1e-12, "{fa:?} {fb:?}");
+        let compliant = Layout::new(
+            &a,
+            &ModelOptions {
+                drive_mode: DriveMode::Compliant,
+                ..options()
+            },
+            None,
+        )
+        .unwrap_err();
+        assert!(compliant.contains("elbow-motor"), "{compliant}");
     }
 
     const L_FRAME: &str = r#"
