@@ -1919,6 +1919,33 @@ angle = "135 deg"
         assert!(worst < 1e-9, "{worst:e}");
     }
 
+    /// Every example of `scenes/linkages/` builds an elastic model (the Watt II through its
+    /// bracket, the Whitworth through its moving guide), whose frozen modes at t = 0 are
+    /// positive and finite.
+    #[test]
+    fn every_example_linkage_builds_an_elastic_model() {
+        for (name, text) in [
+            ("watt-ii-six-bar", WATT),
+            ("whitworth-quick-return", WHITWORTH),
+            ("stephenson-iii-six-bar", include_str!("../scenes/linkages/stephenson-iii-six-bar.toml")),
+            (
+                "offset-slider-crank-flexible-crank",
+                include_str!("../scenes/linkages/offset-slider-crank-flexible-crank.toml"),
+            ),
+            ("five-bar-two-drives", include_str!("../scenes/linkages/five-bar-two-drives.toml")),
+        ] {
+            let lk = linkage(text, name);
+            let model = frozen_model(&lk, 1).unwrap_or_else(|e| panic!("{name}: {e}"));
+            let f = frequencies(&model, &states_at(&lk, &[0.0])[0], 3);
+            eprintln!(
+                "{name}: {} DOFs, {} joint rows, lowest frequencies at t = 0: {f:.2?} Hz",
+                model.dofs,
+                model.joint_rows.len()
+            );
+            assert!(f.len() == 3 && f.iter().all(|&x| x.is_finite() && x > 0.0), "{name}: {f:?}");
+        }
+    }
+
     /// A rigid motor between two beams locks their pin: the model of an arm whose forearm is
     /// driven relative to the upper arm is that of the two welded at the drive's angle.
     #[test]
