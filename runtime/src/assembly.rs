@@ -18,7 +18,8 @@ use nalgebra::{DMatrix, DVector};
 use crate::integrators::sparse::Pattern;
 use crate::integrators::SparseMatrices;
 use crate::inverse_dynamics::LinkMass;
-use crate::kinematics::{AnyMechanism, CrankState, LinkState, Mechanism};
+use crate::kinematics::{CrankState, LinkState};
+use crate::motion::Motion;
 use crate::scene::{DriveMode, Scene};
 use crate::topology::{Body, JointKind, LinkKind, Linkage, MassAt, Vec2};
 
@@ -181,7 +182,9 @@ pub struct LumpedMass {
 /// The elastic model: topology, DOFs and constants; see [`Model::assemble`].
 #[derive(Clone, Debug)]
 pub struct Model {
-    pub mechanism: AnyMechanism,
+    /// The rigid motion the links ride on: the closed forms of a shorthand mechanism, or the
+    /// generic kinematics of any linkage, tabulated ([`crate::motion`]).
+    pub mechanism: Motion,
     pub links: Vec<Link>,
     pub elements: Vec<Element>,
     pub lumped: Vec<LumpedMass>,
@@ -248,11 +251,19 @@ pub const STANDARD_GRAVITY: f64 = 9.806_65;
 impl Model {
     /// Builds the model of a validated scene: its shorthand (`fourbar`, `slider-crank`,
     /// `driven-link`) expands into the general topology ([`crate::topology::shorthand::expand`])
-    /// and the model is built from that, by [`Model::from_linkage`]; `mechanism` is the
-    /// scene's closed-form kinematics, which gives the link states at every instant.
-    pub fn new(scene: &Scene, mechanism: AnyMechanism) -> Result<Model, String> {
+    /// and the model is built from that, by [`Model::from_linkage`]; `mechanism` gives the
+    /// link states at every instant (a shorthand's closed forms, or the generic kinematics
+    /// tabulated, [`crate::motion`]). A general scene's linkage is read from its tables.
+    pub fn new(scene: &Scene, mechanism: impl Into<Motion>) -> Result<Model, String> {
         let linkage = crate::topology::shorthand::expand(scene)?;
-        let options = ModelOptions {
+        Model::from_linkage(&linkage, &ModelOptions::of_scene(scene), mechanism.into())
+    }
+}
+
+impl ModelOptions {
+    /// The options a scene's `[model]` and `[drive]` (a general scene: its drives' `mode`) set.
+    pub fn of_scene(scene: &Scene) -> ModelOptions {
+        ModelOptions {
             element: scene.model.element.clone(),
             elements_per_link: scene.model.elements_per_link,
             drive_mode: scene.drive.mode,
@@ -260,10 +271,11 @@ impl Model {
                 DriveMode::Compliant => Some((scene.drive.stiffness.map_or(0.0, |q| q.0), scene.drive.inertia.map_or(0.0, |q| q.0))),
                 _ => None,
             },
-        };
-        Model::from_linkage(&linkage, &options, mechanism)
+        }
     }
+}
 
+impl Model {
     /// Builds the elastic model of a linkage from its topology alone (issue 12 item 4).
     ///
     /// - Every beam is a chain of elements; each node carries (U, V) and w', …, w^(k).
@@ -282,20 +294,21 @@ impl Model {
     /// - **Lumped masses** sit on the link [`Linkage::mass_carrier`] names (a block's own mass
     ///   on its point), moved to the beam end of their node group ([`Model::lumped`]).
     ///
-    /// `mechanism` gives the link states of the beams, in the linkage's order of beams; the
-    /// lengths must agree with the topology's.
+    /// `mechanism` gives the link states of the beams, in the linkage's order of beams (the
+    /// generic motion then those of the blocks); the lengths must agree with the topology's.
     ///
     /// A joint between a beam's ends, on its axis (a ternary beam), must fall on a node of the
     /// beam's uniform mesh. Not yet in the elastic model (refused with the link or joint
     /// named): joints off a beam's axis (brackets), blocks joined at more than one point,
     /// prismatic joints on a moving guide and drives relative to a moving link.
-    pub fn from_linkage(linkage: &Linkage, options: &ModelOptions, mechanism: AnyMechanism) -> Result<Model, String> {
+    pub fn from_linkage(linkage: &Linkage, options: &ModelOptions, mechanism: Motion) -> Result<Model, String> {
         let start_crank = match linkage.drives.first().map(|d| d.law.at(0.0)) {
             Some(Some([a, _, _])) => a,
             _ => return Err("the linkage has no drive that starts at t = 0".into()),
         };
         let link_states = mechanism.solve(CrankState::new(start_crank, 0.0, 0.0)).map_err(|e| e.to_string())?;
-        let lengths: Vec<f64> = link_states.iter().map(|s| s.length).collect();
+        let beams = linkage.links.iter().filter(|l| l.beam().is_some()).count();
+        let lengths: Vec<f64> = link_states.iter().take(beams).map(|s| s.length).collect();
         let l = Layout::new(linkage, options, Some(&lengths))?;
         Ok(Model {
             mechanism,
@@ -738,8 +751,9 @@ impl Model {
             // The kinematics that produced `states` refuses the dead centres where the joint
             // forces are singular, so this fails only for a mechanism without inverse
             // dynamics; NaN then makes the step fail loudly instead of dropping the term.
-            crate::axial_force::axial_forces(&self.mechanism, states, &masses, terms.gravity.unwrap_or([0.0, 0.0]))
-                .unwrap_or_else(|_| vec![[f64::NAN; 3]; self.links.len()])
+            self.mechanism
+                .axial(states, &masses, terms.gravity.unwrap_or([0.0, 0.0]))
+                .unwrap_or_else(|_| vec![vec![(0.0, [f64::NAN; 3])]; self.links.len()])
         } else {
             Vec::new()
         };
@@ -769,7 +783,12 @@ impl Model {
                     add_scaled(&mut damp, &elastic, rb);
                 }
                 if terms.geometric_stiffness {
-                    let [p0, p1, p2] = crate::axial_force::shifted(&axial[el.link], el.start);
+                    // The piece of the link's axial force the element lies on (a joint between
+                    // a beam's ends sits on a node, so no element straddles two).
+                    let pieces = &axial[el.link];
+                    let tie = 1e-9 * el.length;
+                    let piece = pieces.iter().rev().find(|p| p.0 <= el.start + tie).unwrap_or(&pieces[0]);
+                    let [p0, p1, p2] = crate::axial_force::shifted(&piece.1, el.start);
                     add_scaled(&mut stiff, &kern::geometric_stiffness_global(l, p0, p1, p2, c, s), 1.0);
                 }
                 out.add_element(index, &el.free, [&mass, &damp, &stiff]);

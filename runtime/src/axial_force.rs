@@ -31,6 +31,9 @@
 
 use crate::inverse_dynamics::{driven_link_loads, fourbar_loads, LinkMass};
 use crate::kinematics::{AnyMechanism, LinkState};
+use crate::linkage_dynamics::BodyMass;
+use crate::linkage_kinematics::{Configuration, Solver};
+use crate::topology::Linkage;
 
 /// P(ξ) = p[0] + p[1] ξ + p[2] ξ², N, tension positive.
 pub type AxialForce = [f64; 3];
@@ -98,6 +101,65 @@ pub fn axial_forces(mechanism: &AnyMechanism, states: &[LinkState], masses: &[Li
         .collect())
 }
 
+/// The axial force of every beam of any linkage at a rigid configuration, from the generic
+/// inverse dynamics ([`crate::linkage_dynamics::loads`]: the joint reactions as Lagrange
+/// multipliers of one solve with the kinematics' Jacobian), for the gravity vector `gravity`.
+///
+/// `states` are the link states of the elastic model's motion (`crate::motion::Motion::solve`):
+/// the beams in the linkage's order, then the blocks. The masses are those of the elastic
+/// model, so that the axial force balances the loads the elastic model carries: μ of each beam
+/// and the point masses `masses` puts at its ends (the lumped masses, a block's mass included,
+/// when the scene switches them on; `assembly::Model::beam_masses`); the blocks themselves are
+/// massless here. Each beam's force comes as pieces (ξ where a piece starts, P(ξ)), a new piece
+/// where a joint between its ends loads it.
+pub fn generic_axial(linkage: &Linkage, states: &[LinkState], masses: &[LinkMass], gravity: [f64; 2]) -> Result<Vec<Vec<(f64, AxialForce)>>, String> {
+    let beams: Vec<usize> = (0..linkage.links.len()).filter(|&k| linkage.links[k].beam().is_some()).collect();
+    let blocks: Vec<usize> = (0..linkage.links.len()).filter(|&k| linkage.links[k].beam().is_none()).collect();
+    if states.len() != linkage.links.len() || masses.len() != beams.len() {
+        return Err(format!(
+            "the generic axial force takes a state for each of the {} links and a mass for each of the {} beams (given {} and {})",
+            linkage.links.len(),
+            beams.len(),
+            states.len(),
+            masses.len()
+        ));
+    }
+    let n = 3 * linkage.links.len();
+    let mut c = Configuration {
+        t: 0.0,
+        q: nalgebra::DVector::zeros(n),
+        qd: nalgebra::DVector::zeros(n),
+        qdd: nalgebra::DVector::zeros(n),
+    };
+    let mut body = vec![BodyMass::default(); linkage.links.len()];
+    for (s, &k) in states.iter().zip(beams.iter().chain(&blocks)) {
+        c.q.rows_mut(3 * k, 3).copy_from_slice(&[s.start[0], s.start[1], s.angle]);
+        c.qd.rows_mut(3 * k, 3).copy_from_slice(&[s.start_vel[0], s.start_vel[1], s.omega]);
+        c.qdd.rows_mut(3 * k, 3).copy_from_slice(&[s.start_acc[0], s.start_acc[1], s.alpha]);
+    }
+    for (m, &k) in masses.iter().zip(&beams) {
+        let length = linkage.links[k].beam().expect("a beam").0;
+        let mu = m.per_length;
+        body[k] = BodyMass {
+            mass: mu * length + m.start_mass + m.end_mass,
+            first: [0.5 * mu * length * length + m.end_mass * length, 0.0],
+            second: mu * length.powi(3) / 3.0 + m.end_mass * length * length,
+            per_length: mu,
+            points: [([0.0, 0.0], m.start_mass), ([length, 0.0], m.end_mass)].into_iter().filter(|p| p.1 != 0.0).collect(),
+        };
+    }
+    let mut lk = linkage.clone();
+    lk.gravity = gravity;
+    let loads = crate::linkage_dynamics::loads(&Solver::new(&lk), &body, &c).map_err(|e| e.to_string())?;
+    Ok(beams
+        .iter()
+        .map(|&k| {
+            let profile = loads.axial[k].as_ref().expect("a beam has an axial force");
+            profile.pieces.iter().map(|p| (p.0, p.2)).collect()
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -142,9 +204,9 @@ mod tests {
         for k in 0..24 {
             let crank = CrankState::new(0.3 + k as f64 * 0.26, 39.0 + k as f64, -500.0 + 40.0 * k as f64);
             let states = model.mechanism.solve(crank).unwrap();
-            let AnyMechanism::FourBar(_) = model.mechanism else { unreachable!() };
+            let Some(mech @ AnyMechanism::FourBar(_)) = model.mechanism.closed() else { unreachable!() };
             let loads = fourbar_loads(&[states[0], states[1], states[2]], &[masses[0], masses[1], masses[2]], g).unwrap();
-            let p = axial_forces(&model.mechanism, &states, &masses, g).unwrap();
+            let p = axial_forces(mech, &states, &masses, g).unwrap();
             let scale = [loads.crank_pivot, loads.crank_pin, loads.rocker_pin, loads.rocker_pivot]
                 .iter()
                 .map(|f| f[0].abs().max(f[1].abs()))
@@ -163,6 +225,85 @@ mod tests {
         }
         eprintln!("axial force: worst difference from section_load {worst:.2e} of the largest joint force");
         assert!(worst < 64.0 * f64::EPSILON, "{worst:e}");
+    }
+
+    /// The closed-form fast paths (four-bar, slider-crank, driven link) against the generic
+    /// inverse dynamics on the same configurations, with gravity, accelerating cranks and the
+    /// lumped masses: to 1e-12 of the largest joint force.
+    #[test]
+    fn the_closed_forms_agree_with_the_generic_axial_force() {
+        let slider = r#"
+            [mechanism]
+            type = "slider-crank"
+            crank = "60 mm"
+            rod = "240 mm"
+            offset = "20 mm"
+            [drive]
+            speed = "600 rpm"
+            [material]
+            density = "7850 kg/m^3"
+            youngs_modulus = "200 GPa"
+            [section]
+            width = "20 mm"
+            depth = "6 mm"
+            [[lumped_masses]]
+            joint = "A"
+            mass = "30 g"
+            [[lumped_masses]]
+            joint = "slider"
+            mass = "200 g"
+        "#;
+        let hub = r#"
+            [mechanism]
+            type = "driven-link"
+            length = 1.0
+            [drive]
+            speed = 6.0
+            [material]
+            density = 3000.0
+            youngs_modulus = 7e10
+            [section]
+            width = 0.02
+            depth = 0.02
+            [[lumped_masses]]
+            joint = "tip"
+            mass = 0.5
+        "#;
+        let g = [1.5, -9.80665];
+        for (name, text) in [("fourbar", FOURBAR), ("slider-crank", slider), ("driven-link", hub)] {
+            let scene = Scene::parse(text, name).unwrap();
+            let sys = crate::simulate::System::new(&scene).unwrap();
+            let linkage = crate::topology::shorthand::expand(&scene).unwrap();
+            let mech = sys.model.mechanism.closed().unwrap();
+            let masses = sys.model.beam_masses(true);
+            let (mut worst, mut scale) = (0.0f64, 0.0f64);
+            for k in 0..24 {
+                let crank = CrankState::new(0.3 + k as f64 * 0.26, 39.0 + k as f64, -500.0 + 40.0 * k as f64);
+                let mut states = sys.model.mechanism.solve(crank).unwrap();
+                let closed = axial_forces(mech, &states, &masses, g).unwrap();
+                // A block (the slider) moves with the rod's end, along its guide.
+                for l in &linkage.links[states.len()..] {
+                    assert!(l.beam().is_none());
+                    let end = states[1].point(states[1].length);
+                    states.push(LinkState {
+                        start: end.pos,
+                        start_vel: end.vel,
+                        start_acc: end.acc,
+                        ..Default::default()
+                    });
+                }
+                let generic = generic_axial(&linkage, &states, &masses, g).unwrap();
+                for (c, pieces) in closed.iter().zip(&generic) {
+                    assert_eq!(pieces.len(), 1, "{name}: a binary link has one piece");
+                    scale = scale.max(c[0].abs());
+                    for (a, b) in c.iter().zip(&pieces[0].1) {
+                        worst = worst.max((a - b).abs());
+                    }
+                }
+            }
+            eprintln!("{name}: closed-form axial force against the generic: {worst:.2e} N of {scale:.3} N");
+            assert!(scale > 0.0 && worst <= 1e-12 * scale, "{name}: {worst:e} of {scale:e}");
+        }
     }
 
     /// A link spinning about its root at constant rate: P = μΩ²(L² − ξ²)/2 + m_tip Ω² L.
@@ -192,7 +333,7 @@ mod tests {
         let states = sys.model.mechanism.solve(CrankState::new(0.4, 6.0, 0.0)).unwrap();
         let masses = sys.model.beam_masses(true);
         let mu = masses[0].per_length;
-        let p = axial_forces(&sys.model.mechanism, &states, &masses, [0.0, 0.0]).unwrap()[0];
+        let p = axial_forces(sys.model.mechanism.closed().unwrap(), &states, &masses, [0.0, 0.0]).unwrap()[0];
         let want = [mu * 36.0 * 50.0 + 0.5 * 36.0 * 10.0, 0.0, -mu * 18.0];
         for (g, w) in p.iter().zip(want) {
             assert!((g - w).abs() <= 1e-13 * want[0], "{p:?} vs {want:?}");

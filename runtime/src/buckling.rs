@@ -2,7 +2,7 @@
 //! its Euler load, from the same rigid-body axial force as the geometric stiffness
 //! ([`crate::axial_force`]).
 
-use crate::axial_force::{axial_forces, minimum};
+use crate::axial_force::{minimum, shifted};
 use crate::error::Error;
 use crate::simulate::{RunResult, System};
 
@@ -43,8 +43,18 @@ pub fn buckling(sys: &System, result: &RunResult) -> Result<Vec<Buckling>, Error
         .collect();
     for s in &result.samples {
         let (_, states) = sys.states(s.time).map_err(|e| Error::Model(e.to_string()))?;
-        for (j, p) in axial_forces(&model.mechanism, &states, &masses, g).map_err(Error::Model)?.iter().enumerate() {
-            let (min, xi) = minimum(p, model.links[j].length);
+        for (j, pieces) in model.mechanism.axial(&states, &masses, g).map_err(Error::Model)?.iter().enumerate() {
+            // The smallest over the pieces, each on its own span (a ternary beam has two).
+            let length = model.links[j].length;
+            let (min, xi) = pieces
+                .iter()
+                .enumerate()
+                .map(|(k, (from, p))| {
+                    let to = pieces.get(k + 1).map_or(length, |n| n.0);
+                    let (v, x) = minimum(&shifted(p, *from), to - from);
+                    (v, x + from)
+                })
+                .fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
             if -min > out[j].peak_compression_n {
                 out[j].peak_compression_n = -min;
                 out[j].at_m = xi;

@@ -10,7 +10,7 @@
 
 use std::f64::consts::PI;
 
-use crate::kinematics::{CrankState, FourBar, KinematicsError, Mechanism};
+use crate::kinematics::{CrankState, FourBar, KinematicsError};
 pub use crate::simulate::full_turn;
 use crate::simulate::System;
 pub use crate::spin::{spin_at, Spin};

@@ -11,7 +11,7 @@
 use std::time::Instant;
 
 use crate::assembly::{Assembled, Terms};
-use crate::kinematics::{Drive, LinkState, Mechanism};
+use crate::kinematics::{Drive, LinkState};
 use crate::link_field::strain_peaks;
 use crate::scene::Scene;
 use crate::simulate::{check_stiffness, integrator, run, RunError, System};

@@ -26,6 +26,7 @@ pub mod linkage_kinematics;
 pub mod linkage_outputs;
 pub mod mechanism_svg;
 pub mod modes;
+pub mod motion;
 pub mod output_dir;
 pub mod outputs;
 pub mod periodic;

@@ -151,6 +151,113 @@ pub fn write_kinematics(path: &Path, out: &Path, steps: usize) -> Result<Kinemat
     })
 }
 
+/// What `ked forces` found on a general linkage scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ForcesSummary {
+    /// Configurations written (one period of the run in equal steps, both ends).
+    pub rows: usize,
+    /// The largest |drive torque| of each drive, N·m.
+    pub peak_torque: Vec<(String, f64)>,
+    /// As [`KinematicsSummary::power_balance`].
+    pub power_balance: f64,
+    /// The largest |reaction force| of each joint, N.
+    pub peak_reaction: Vec<(String, f64)>,
+}
+
+/// `ked forces` on a general linkage scene ([`crate::scene::Scene::is_linkage`]): the rigid-body
+/// joint reactions and drive torques of [`crate::linkage_dynamics`] over one period of the
+/// run (the common period of the drives, [`crate::scene::Scene::parse_linkage`]) at crank steps
+/// of `step_deg`, written as `forces.csv` into `out` (replaced as a whole, only if everything
+/// succeeded): time, crank angle, every joint's force on its second body (and a slider's moment),
+/// every drive's torque, the drive power Σ T θ̇ and d(K + V)/dt (differences of the energies
+/// of configurations solved near each row), whose largest difference relative to the largest
+/// drive power is the power balance. The masses are the whole rigid-body masses (beams,
+/// blocks, point masses).
+pub fn write_forces(scene: &crate::scene::Scene, out: &Path, step_deg: f64) -> Result<ForcesSummary, Error> {
+    let crate::scene::MechanismSpec::Linkage { file, .. } = &scene.mechanism else {
+        return Err(Error::Input("linkage_outputs::write_forces takes a general linkage scene".into()));
+    };
+    let steps = (360.0 / step_deg).round() as usize;
+    if !(8..=1_000_000).contains(&steps) || ((360.0 / step_deg) - steps as f64).abs() > 1e-9 * steps as f64 {
+        return Err(Error::Input(format!("--step-deg {step_deg}: must divide 360 into 8 to 1000000 steps")));
+    }
+    let linkage = shorthand::expand(scene).map_err(|e| Error::Input(format!("{file}: {e}")))?;
+    let solver = Solver::new(&linkage);
+    let (speed, start) = (scene.drive.speed.0, scene.drive.start_angle.0);
+    let period = std::f64::consts::TAU / speed.abs();
+    let model = |e: String| Error::Model(format!("{file}: {e}"));
+    let mut turn = vec![solver.assemble(0.0).map_err(|e| model(e.to_string()))?];
+    for i in 1..=steps {
+        let next = solver.advance(turn.last().expect("not empty"), period * i as f64 / steps as f64).map_err(|e| model(e.to_string()))?;
+        turn.push(next);
+    }
+    let masses = body_masses(&linkage);
+    let all: Vec<Loads> = turn.iter().map(|c| loads(&solver, &masses, c)).collect::<Result<_, _>>().map_err(|e| model(e.to_string()))?;
+    let energy = |c: &Configuration| {
+        let (k, v) = crate::linkage_dynamics::energy(&linkage, &masses, c);
+        k + v
+    };
+    // d(K + V)/dt at each row by fourth-order central differences over configurations solved
+    // a thousandth of a degree-step away (h = T/(1000 · steps)): truncation about
+    // (2π h/T)⁴/30 of the power, far below the round-off of the energies, ε E/h ≈ 1e-12 of it.
+    let dh = period / (1000.0 * steps as f64);
+    let rate: Vec<f64> = turn
+        .iter()
+        .map(|c| {
+            let at = |k: f64| solver.advance(c, c.t + k * dh).map(|n| energy(&n));
+            Ok::<f64, crate::linkage_kinematics::LinkageKinematicsError>((at(-2.0)? - 8.0 * at(-1.0)? + 8.0 * at(1.0)? - at(2.0)?) / (12.0 * dh))
+        })
+        .collect::<Result<_, _>>()
+        .map_err(|e| model(e.to_string()))?;
+    let power: Vec<f64> = turn.iter().zip(&all).map(|(c, l)| drive_power(&linkage, l, c)).collect();
+    let prismatic = |j: &crate::topology::Joint| matches!(j.kind, crate::topology::JointKind::Prismatic { .. });
+    let mut csv = String::from("t_s,crank_deg");
+    for j in &linkage.joints {
+        write!(csv, ",{0}_Fx_N,{0}_Fy_N", j.name).expect("string");
+        if prismatic(j) {
+            write!(csv, ",{}_M_N_m", j.name).expect("string");
+        }
+    }
+    for d in &linkage.drives {
+        write!(csv, ",{}_torque_N_m", d.name).expect("string");
+    }
+    csv.push_str(",drive_power_W,energy_rate_W\n");
+    let mut peak = vec![0.0f64; linkage.drives.len()];
+    let mut peak_reaction = vec![0.0f64; linkage.joints.len()];
+    let mut worst: f64 = 0.0;
+    for (i, (c, l)) in turn.iter().zip(&all).enumerate() {
+        let rate = rate[i];
+        worst = worst.max((power[i] - rate).abs());
+        write!(csv, "{:.9e},{:.6}", c.t, (start + speed * c.t).to_degrees()).expect("string");
+        for ((j, r), p) in linkage.joints.iter().zip(&l.reactions).zip(peak_reaction.iter_mut()) {
+            write!(csv, ",{:.9e},{:.9e}", r.force[0], r.force[1]).expect("string");
+            if prismatic(j) {
+                write!(csv, ",{:.9e}", r.moment).expect("string");
+            }
+            *p = p.max(r.force[0].hypot(r.force[1]));
+        }
+        for (t, p) in l.drive_torques.iter().zip(peak.iter_mut()) {
+            write!(csv, ",{t:.9e}").expect("string");
+            *p = p.max(t.abs());
+        }
+        writeln!(csv, ",{:.9e},{:.9e}", power[i], rate).expect("string");
+    }
+    let scale = power.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let power_balance = if scale > 0.0 { worst / scale } else { worst };
+    if csv.lines().skip(1).any(|l| l.contains("NaN") || l.contains("inf")) {
+        return Err(model("a result is not finite; nothing written".into()));
+    }
+    let dir = AtomicDir::new(out)?;
+    dir.write("forces.csv", csv.as_bytes())?;
+    dir.commit()?;
+    Ok(ForcesSummary {
+        rows: turn.len(),
+        peak_torque: linkage.drives.iter().map(|d| d.name.clone()).zip(peak).collect(),
+        power_balance,
+        peak_reaction: linkage.joints.iter().map(|j| j.name.clone()).zip(peak_reaction).collect(),
+    })
+}
+
 /// max |P_drive − d(K+V)/dt| / max |P_drive| over the interior samples.
 fn power_balance(linkage: &Linkage, masses: &[crate::linkage_dynamics::BodyMass], turn: &[Configuration], all: &[Loads]) -> f64 {
     let e: Vec<f64> = turn

@@ -242,7 +242,7 @@ fn strain_figure(name: &str, link: usize, field: &[crate::link_field::Frame]) ->
 fn forces_csv(sys: &System, scene: &crate::scene::Scene) -> Result<Option<Vec<u8>>, String> {
     use crate::inverse_dynamics::{fourbar_force_table, write_forces_csv, LinkMass};
     use crate::kinematics::{AnyMechanism, Drive};
-    let AnyMechanism::FourBar(fourbar) = &sys.model.mechanism else {
+    let Some(AnyMechanism::FourBar(fourbar)) = sys.model.mechanism.closed() else {
         return Ok(None);
     };
     let links = &sys.model.links;

@@ -160,7 +160,7 @@ pub fn report_md_with(sys: &System, result: &RunResult, info: &RunInfo, along: O
     buckling_section(&mut md, sys, result);
     let tables: Option<toml::Table> = THESIS_TABLES.parse().ok();
     // The thesis' measurements are of its four-bar: the section is for a four-bar only.
-    if let (Some(t), crate::kinematics::AnyMechanism::FourBar(_)) = (&tables, &sys.model.mechanism) {
+    if let (Some(t), Some(crate::kinematics::AnyMechanism::FourBar(_))) = (&tables, sys.model.mechanism.closed()) {
         experiment_section(&mut md, t, &peaks, rpm);
         if (rpm - 373.0).abs() < 0.5 {
             table_2_section(&mut md, t, result);

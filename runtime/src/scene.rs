@@ -268,6 +268,14 @@ pub enum MechanismSpec {
         #[serde(deserialize_with = "length")]
         length: Quantity,
     },
+    /// A linkage in the general form (`[[link]]`, `[[joint]]`, `[[drive]]`, `[[mass]]`, see
+    /// `docs/linkages.md`): its tables, read by `crate::topology::scene` (a layer above this
+    /// one); `text` is the scene file's text, `file` its name for errors. Never a `[mechanism]`
+    /// table: [`Scene::parse`] recognises a general scene by its `[[link]]` tables. It
+    /// serialises (in `summary.json`: `type = "linkage"`, the file and its text), but is never
+    /// read from a `[mechanism]` table.
+    #[serde(skip_deserializing)]
+    Linkage { file: String, text: String },
 }
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
@@ -636,32 +644,136 @@ impl Scene {
         Scene::parse(&text, &path.display().to_string())
     }
 
-    /// Parses and validates scene text; `file` names it in errors.
+    /// Parses and validates scene text; `file` names it in errors. A scene with `[[link]]`
+    /// tables is a general linkage ([`Scene::parse_linkage`]).
     pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
-        let scene: Scene = toml::from_str(text).map_err(|e| {
-            let (mut line, mut column) = e
-                .span()
-                .map(|s| {
-                    let before = &text[..s.start.min(text.len())];
-                    let line = before.matches('\n').count() + 1;
-                    let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-                    (line, column)
+        if text.parse::<toml::Table>().is_ok_and(|t| t.contains_key("link") && !t.contains_key("mechanism")) {
+            return Scene::parse_linkage(text, file);
+        }
+        let scene: Scene = toml::from_str(text).map_err(|e| syntax_error(text, file, e))?;
+        scene.validate(file)?;
+        Ok(scene)
+    }
+
+    /// Whether the scene is a linkage in the general form.
+    pub fn is_linkage(&self) -> bool {
+        matches!(self.mechanism, MechanismSpec::Linkage { .. })
+    }
+
+    /// Parses a general linkage scene: its topology tables stay text for
+    /// `crate::topology::scene` ([`MechanismSpec::Linkage`]); the settings a shorthand scene
+    /// has — `[material]`, `[section]` (the defaults of every beam), `[model]`, `[effects]`,
+    /// `[integrator]`, `[run]`, `[limits]` — are read here with the same fields, units and
+    /// checks. The run's drive comes from the `[[drive]]` tables: every drive turns at constant
+    /// speed, the run's revolution is the common period T of the drives (the first drive's
+    /// turn unless another's speed is a rational multiple p/q of it, then q turns; speeds with
+    /// no common period within [`MAX_TURNS_PER_PERIOD`] turns are refused by name), the crank
+    /// angle θ₀ + Ω t with θ₀ the first drive's start angle and Ω = ±2π/T (the first drive's
+    /// sense). A drive's `mode`, `stiffness` and `inertia` are the shorthand `[drive]`'s; all
+    /// drives share one mode, and a compliant drive must be the only one. Gravity is the
+    /// linkage's top-level `gravity` (for the rigid-body loads and the elastic model alike).
+    pub fn parse_linkage(text: &str, file: &str) -> Result<Scene, SceneError> {
+        let raw: LinkageSettings = toml::from_str(text).map_err(|e| syntax_error(text, file, e))?;
+        let bad = |field: String, value: String, problem: String| SceneError::Invalid {
+            file: file.to_string(),
+            field,
+            value,
+            problem,
+        };
+        if raw.effects.gravity.is_some() {
+            return Err(bad(
+                "effects.gravity".into(),
+                "given".into(),
+                "a linkage scene gives gravity once, as the top-level `gravity` (the rigid-body loads use it too)".into(),
+            ));
+        }
+        let first = raw.drive.first().ok_or_else(|| bad("drive".into(), "missing".into(), "a run needs at least one [[drive]]".into()))?;
+        let mut speeds = Vec::new();
+        for (i, d) in raw.drive.iter().enumerate() {
+            let field = |f: &str| format!("drive[{i}] '{}'.{f}", d.name);
+            match d.profile.as_deref() {
+                None | Some("constant") => {}
+                Some(p) => {
+                    return Err(bad(
+                        field("profile"),
+                        format!("\"{p}\""),
+                        "a run needs constant-speed drives (its steady state repeats every period); `ked kinematics` takes the others".into(),
+                    ))
+                }
+            }
+            let w = d.speed.ok_or_else(|| bad(field("speed"), "missing".into(), "required".into()))?.0;
+            if !(w.is_finite() && w != 0.0) {
+                return Err(bad(field("speed"), crate::short_number(w), "must be finite and not zero".into()));
+            }
+            if d.mode != first.mode {
+                return Err(bad(
+                    field("mode"),
+                    format!("{:?}", d.mode).to_lowercase(),
+                    format!("all drives of a run share one mode (drive '{}' is {:?})", first.name, first.mode).to_lowercase(),
+                ));
+            }
+            if d.mode == DriveMode::Compliant && raw.drive.len() > 1 {
+                return Err(bad(field("mode"), "compliant".into(), "a compliant drive must be the linkage's only drive".into()));
+            }
+            speeds.push(w);
+        }
+        // The common period: n turns of the first drive, n the smallest with n·|Ωᵢ/Ω₁| whole.
+        let turns = (1..=MAX_TURNS_PER_PERIOD)
+            .find(|&n| {
+                speeds.iter().all(|w| {
+                    let k = n as f64 * (w / speeds[0]).abs();
+                    (k - k.round()).abs() <= 1e-9 * k
                 })
-                .unwrap_or((0, 0));
-            let mut message = e.message().to_string();
-            // A tagged table ([mechanism]) is read as a whole, and its errors point at its
-            // header: find the field whose value the message quotes, and point at it.
-            if let Some((field_line, field)) = locate_in_table(text, line, &message) {
-                (line, column) = (field_line, 1);
-                message = format!("{field}: {message}");
-            }
-            SceneError::Syntax {
+            })
+            .ok_or_else(|| {
+                let (i, w) = speeds
+                    .iter()
+                    .enumerate()
+                    .find(|(_, w)| {
+                        let r = (*w / speeds[0]).abs();
+                        !(1..=MAX_TURNS_PER_PERIOD).any(|n| (n as f64 * r - (n as f64 * r).round()).abs() <= 1e-9 * n as f64 * r)
+                    })
+                    .unwrap_or((speeds.len() - 1, &speeds[speeds.len() - 1]));
+                bad(
+                    format!("drive[{i}] '{}'.speed", raw.drive[i].name),
+                    crate::short_number(*w),
+                    format!(
+                        "is incommensurate with drive '{}' ({} rad/s): their speeds have no common period within {MAX_TURNS_PER_PERIOD} turns \
+                         of '{}', and a run needs a periodic motion; give speeds in a ratio of small whole numbers",
+                        first.name,
+                        crate::short_number(speeds[0]),
+                        first.name
+                    ),
+                )
+            })?;
+        let drive = DriveSpec {
+            speed: Quantity(speeds[0] / turns as f64),
+            start_angle: first.start_angle,
+            mode: first.mode,
+            stiffness: first.stiffness,
+            inertia: first.inertia,
+            profile: DriveProfile::Constant,
+            ramp_time: None,
+        };
+        let mut effects = raw.effects;
+        effects.gravity = raw.gravity;
+        let scene = Scene {
+            title: raw.title,
+            mechanism: MechanismSpec::Linkage {
                 file: file.to_string(),
-                line,
-                column,
-                message,
-            }
-        })?;
+                text: text.to_string(),
+            },
+            drive,
+            material: raw.material,
+            section: raw.section,
+            model: raw.model,
+            links: Default::default(),
+            lumped_masses: Vec::new(),
+            effects,
+            integrator: raw.integrator,
+            run: raw.run,
+            limits: raw.limits,
+        };
         scene.validate(file)?;
         Ok(scene)
     }
@@ -729,6 +841,8 @@ impl Scene {
                 finite("mechanism.offset", offset.0)?;
             }
             MechanismSpec::DrivenLink { length } => positive("mechanism.length", length.0)?,
+            // The topology tables are checked where they are read (`crate::topology::scene`).
+            MechanismSpec::Linkage { .. } => {}
         }
         finite("drive.speed", self.drive.speed.0)?;
         finite("drive.start_angle", self.drive.start_angle.0)?;
@@ -923,6 +1037,8 @@ impl Scene {
             MechanismSpec::Fourbar { .. } => vec!["input", "coupler", "output"],
             MechanismSpec::SliderCrank { .. } => vec!["input", "coupler"],
             MechanismSpec::DrivenLink { .. } => vec!["input"],
+            // A general scene names its links in its own tables, and has no `[links.*]`.
+            MechanismSpec::Linkage { .. } => vec![],
         }
     }
 
@@ -932,7 +1048,99 @@ impl Scene {
             MechanismSpec::Fourbar { .. } => vec!["A", "B"],
             MechanismSpec::SliderCrank { .. } => vec!["A", "slider"],
             MechanismSpec::DrivenLink { .. } => vec!["tip"],
+            MechanismSpec::Linkage { .. } => vec![],
         }
+    }
+}
+
+/// The most turns of its first drive a general scene's period may take (see
+/// [`Scene::parse_linkage`]): a longer period makes every revolution of the run that long.
+pub const MAX_TURNS_PER_PERIOD: usize = 12;
+
+/// The tables of a general linkage scene that [`Scene::parse_linkage`] reads; the topology
+/// tables are accepted here unread (`crate::topology::scene` reads them).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LinkageSettings {
+    #[serde(default)]
+    title: String,
+    material: Material,
+    section: Section,
+    #[serde(default)]
+    model: ModelSpec,
+    #[serde(default)]
+    effects: Effects,
+    #[serde(default)]
+    integrator: IntegratorSpec,
+    #[serde(default)]
+    run: RunSpec,
+    #[serde(default)]
+    limits: Limits,
+    #[serde(default, deserialize_with = "pair_acceleration")]
+    gravity: Option<[Quantity; 2]>,
+    #[serde(default)]
+    drive: Vec<LinkageDrive>,
+    #[serde(default)]
+    #[allow(dead_code)]
+    link: Vec<toml::Value>,
+    #[serde(default)]
+    #[allow(dead_code)]
+    joint: Vec<toml::Value>,
+    #[serde(default)]
+    #[allow(dead_code)]
+    mass: Vec<toml::Value>,
+}
+
+/// A `[[drive]]` table as the run reads it: the speed, the start angle and how the elastic
+/// model holds the driven link (the rest is the topology's).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LinkageDrive {
+    name: String,
+    #[allow(dead_code)]
+    link: toml::Value,
+    #[allow(dead_code)]
+    relative_to: Option<toml::Value>,
+    profile: Option<String>,
+    #[serde(default, deserialize_with = "opt_speed")]
+    speed: Option<Quantity>,
+    #[serde(default = "zero", deserialize_with = "angle")]
+    start_angle: Quantity,
+    #[allow(dead_code)]
+    ramp_time: Option<toml::Value>,
+    #[allow(dead_code)]
+    table: Option<toml::Value>,
+    #[serde(default)]
+    mode: DriveMode,
+    #[serde(default, deserialize_with = "opt_torsional_stiffness")]
+    stiffness: Option<Quantity>,
+    #[serde(default, deserialize_with = "opt_inertia")]
+    inertia: Option<Quantity>,
+}
+
+/// A TOML error as a [`SceneError::Syntax`] with its line and column.
+fn syntax_error(text: &str, file: &str, e: toml::de::Error) -> SceneError {
+    let (mut line, mut column) = e
+        .span()
+        .map(|s| {
+            let before = &text[..s.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            (line, column)
+        })
+        .unwrap_or((0, 0));
+    let mut message = e.message().to_string();
+    // A tagged table ([mechanism]) is read as a whole, and its errors point at its header:
+    // find the field whose value the message quotes, and point at it.
+    if let Some((field_line, field)) = locate_in_table(text, line, &message) {
+        (line, column) = (field_line, 1);
+        message = format!("{field}: {message}");
+    }
+    SceneError::Syntax {
+        file: file.to_string(),
+        line,
+        column,
+        message,
     }
 }
 

@@ -5,13 +5,14 @@ use std::f64::consts::TAU;
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::assembly::{Assembled, Model, SparseAssembled, SparseLayout, Terms};
+use crate::assembly::{Assembled, Model, ModelOptions, SparseAssembled, SparseLayout, Terms};
 use crate::constraints::{Constraints, Reduction, REPIVOT_RATIO};
 use crate::integrators::{ConditionNumbers, Dynamics, Integrator, IntegratorError, LinearSystem, State, StepStats};
 use crate::kinematics::{
     AnyDrive, AnyMechanism, Branch, ConstantSpeed, CrankState, Drive, DrivenLink, FourBar, FourBarLengths, Ground, LinkState, Mechanism, SpinUp,
 };
 use crate::kinematics::{KinematicsError, DEAD_CENTRE_TOL};
+use crate::motion::{Motion, Tabulated};
 use crate::scene::{Axial, BranchSpec, DriveProfile, MechanismSpec, Scene, Start};
 
 /// Why a run did not produce results.
@@ -137,7 +138,28 @@ pub fn mechanism(scene: &Scene) -> Result<AnyMechanism, RunError> {
             AnyMechanism::SliderCrank(crate::kinematics::SliderCrank::new(Ground::default(), lengths, branch)?)
         }
         MechanismSpec::DrivenLink { length } => AnyMechanism::DrivenLink(DrivenLink::new(Ground::default(), 0.0, length.0)?),
+        MechanismSpec::Linkage { file, .. } => {
+            return Err(RunError::Model(format!(
+                "{file}: a linkage scene has no closed-form kinematics; its motion is the generic one (simulate::motion)"
+            )))
+        }
     })
+}
+
+/// The rigid motion of a scene's model: a shorthand's closed forms, checked to turn fully
+/// ([`full_turn`]); a general linkage's generic kinematics, tabulated over the common period
+/// of its drives ([`crate::motion::Tabulated`], which fails on a dead centre, change point or
+/// lock-up anywhere in the period, naming the drive angle and the loop); and the linkage.
+pub fn motion(scene: &Scene) -> Result<(Motion, crate::topology::Linkage), RunError> {
+    if let MechanismSpec::Linkage { file, .. } = &scene.mechanism {
+        let linkage = crate::topology::shorthand::expand(scene).map_err(RunError::Model)?;
+        let table = Tabulated::new(&linkage, scene.drive.start_angle.0, scene.drive.speed.0).map_err(|e| RunError::Model(format!("{file}: {e}")))?;
+        return Ok((Motion::Generic(std::sync::Arc::new(table)), linkage));
+    }
+    let mech = mechanism(scene)?;
+    full_turn(&mech)?;
+    let linkage = crate::topology::shorthand::expand(scene).map_err(RunError::Model)?;
+    Ok((Motion::Closed(mech), linkage))
 }
 
 /// The model of a scene as a time-varying linear system in its independent coordinates.
@@ -167,9 +189,8 @@ impl System {
     /// checks of a scene file) and the checks before a run: the linkage turns fully.
     pub fn new(scene: &Scene) -> Result<System, RunError> {
         scene.validate("(scene)")?;
-        let mech = mechanism(scene)?;
-        full_turn(&mech)?;
-        let model = Model::new(scene, mech).map_err(RunError::Model)?;
+        let (motion, linkage) = motion(scene)?;
+        let model = Model::from_linkage(&linkage, &ModelOptions::of_scene(scene), motion).map_err(RunError::Model)?;
         let fx = &scene.effects;
         let rayleigh = fx.rayleigh();
         let terms = Terms {
@@ -239,7 +260,7 @@ impl System {
     /// The rigid motion at time t.
     pub fn states(&self, t: f64) -> Result<(CrankState, Vec<LinkState>), crate::kinematics::KinematicsError> {
         let crank = self.drive.crank(t);
-        Ok((crank, self.model.mechanism.solve(crank)?.to_vec()))
+        Ok((crank, self.model.mechanism.solve(crank)?))
     }
 
     /// Full DOF vector from reduced coordinates.

@@ -5,6 +5,7 @@
 mod bad_input;
 mod bundled_scenes;
 mod layers;
+mod linkage_runs;
 mod linkages;
 mod low_speed;
 mod periodic;

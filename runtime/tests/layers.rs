@@ -21,7 +21,7 @@ const LAYERS: &[(&str, &[&str])] = &[
     ("rigid-body inverse dynamics of any linkage", &["linkage_dynamics"]),
     (
         "elastic model: assembly, geometric stiffness, constraints, the spin of a link",
-        &["assembly", "axial_force", "constraints", "spin"],
+        &["assembly", "axial_force", "constraints", "spin", "motion"],
     ),
     ("the run: integration to the steady state", &["simulate"]),
     ("checks before a run (the turn itself is checked by the run)", &["checks"]),

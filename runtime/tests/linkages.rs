@@ -692,7 +692,7 @@ fn the_slider_crank_has_geometric_stiffness_from_the_generic_axial_force() {
         .replace("[effects]\n", "[effects]\ngeometric_stiffness = true\ngravity = [0, \"-9.80665 m/s^2\"]\n");
     let scene = Scene::parse(&text, "slider-crank.toml").unwrap();
     let sys = ked_runtime::simulate::System::new(&scene).unwrap();
-    let ked_runtime::kinematics::AnyMechanism::SliderCrank(sc) = sys.model.mechanism else {
+    let Some(&ked_runtime::kinematics::AnyMechanism::SliderCrank(sc)) = sys.model.mechanism.closed() else {
         panic!("a slider-crank")
     };
     let masses = sys.model.beam_masses(true);
@@ -703,7 +703,7 @@ fn the_slider_crank_has_geometric_stiffness_from_the_generic_axial_force() {
     let (mut worst, mut scale): (f64, f64) = (0.0, 0.0);
     for i in 0..72 {
         let (_, states) = sys.states(period * i as f64 / 72.0).unwrap();
-        let p = ked_runtime::axial_force::axial_forces(&sys.model.mechanism, &states, &masses, g).unwrap();
+        let p = ked_runtime::axial_force::axial_forces(sys.model.mechanism.closed().unwrap(), &states, &masses, g).unwrap();
         let st = [states[0], states[1]];
         let closed = slider_crank_loads(&sc, &st, &[LinkMass::uniform(mu); 2], slider, g).unwrap();
         let starts = [

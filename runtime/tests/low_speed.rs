@@ -8,9 +8,9 @@
 //! (`topology::shorthand::expand`) and the elastic model is built from it
 //! (`Model::from_linkage`). The four-bar is the bundled thesis scene; the slider-crank has the
 //! dimensions of `scenes/linkages/offset-slider-crank-flexible-crank.toml` (flexible crank,
-//! rigid rod, 20 mm offset, a 200 g slider), written as the `slider-crank` shorthand: the
-//! general scene format does not yet carry the run's own tables ([model], [integrator],
-//! [run]), so `ked run` cannot read that file itself.
+//! rigid rod, 20 mm offset, a 200 g slider), written as the `slider-crank` shorthand. The
+//! supported general example files themselves (`scenes/linkages/`: link states from the
+//! generic kinematics, tabulated; the generic axial force for K_G) are checked the same way.
 
 use ked_runtime::integrators::{Dynamics, LinearSystem};
 use ked_runtime::scene::Scene;
@@ -118,4 +118,20 @@ fn the_four_bar_at_low_speed_deflects_as_under_its_quasi_static_inertia_loads() 
 fn the_offset_slider_crank_at_low_speed_deflects_as_under_its_quasi_static_inertia_loads() {
     let text = |rpm: f64| OFFSET_SLIDER_CRANK.replace("SPEED", &format!("{rpm} rpm"));
     check(text, "offset-slider-crank (shorthand)", &[600.0, 300.0, 150.0]);
+}
+
+/// The general example scenes the elastic model supports, at their speed, a half and a
+/// quarter of it (every drive scaled alike).
+#[test]
+fn the_general_examples_at_low_speed_deflect_as_under_their_quasi_static_inertia_loads() {
+    for (file, rpm0) in [
+        ("five-bar-two-drives.toml", 300.0),
+        ("offset-slider-crank-flexible-crank.toml", 600.0),
+        ("stephenson-iii-six-bar.toml", 300.0),
+    ] {
+        let base = std::fs::read_to_string(format!("{}/scenes/linkages/{file}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+        // `-300 rpm"` too: the five-bar's second drive turns the other way.
+        let text = |rpm: f64| base.replace(&format!("{rpm0} rpm\""), &format!("{rpm} rpm\""));
+        check(text, file, &[rpm0, rpm0 / 2.0, rpm0 / 4.0]);
+    }
 }

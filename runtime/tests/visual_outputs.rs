@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use ked_runtime::kinematics::{CrankState, Mechanism};
+use ked_runtime::kinematics::CrankState;
 use ked_runtime::scene::Scene;
 use ked_runtime::simulate::System;
 

@@ -698,6 +698,20 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
         } => {
             let file = path.display().to_string();
             let scene = ked_runtime::scene::Scene::load(&path)?;
+            if scene.is_linkage() {
+                // Any linkage: the generic inverse dynamics over the run's period.
+                ked_runtime::output_dir::check(&out, &[&path])?;
+                let s = ked_runtime::linkage_outputs::write_forces(&scene, &out, step_deg).map_err(|e| Failure::from(e).in_file(&file))?;
+                println!(
+                    "{file}: {} configurations over one period, generic inverse dynamics; power balance within {:.1e} of the peak drive power",
+                    s.rows, s.power_balance
+                );
+                for (name, t) in &s.peak_torque {
+                    println!("peak torque of drive '{name}': {t:.4} N·m");
+                }
+                println!("results in {}", out.display());
+                return Ok(ExitCode::SUCCESS);
+            }
             check_step("--step-deg", step_deg, || {
                 ked_runtime::rigid_fe::model_of_scene(&scene, elements_per_link)
                     .is_ok_and(|(fb, model)| ked_runtime::rigid_fe::revolution(&fb, &model, scene.drive.speed.0, 120.0).is_ok())
@@ -1059,8 +1073,14 @@ fn run_scene(
             _ => return Err(input(format!("--steady-state {m}: unknown (known: shooting, integrate)"))),
         });
     }
-    text = toml::to_string(&scene).map_err(input)?;
-    let scene = Scene::parse(&text, &format!("{file} (with command-line overrides)"))?;
+    let scene = if scene.is_linkage() {
+        // A general scene's topology stays its text: only the settings changed.
+        scene.validate(&format!("{file} (with command-line overrides)"))?;
+        scene
+    } else {
+        text = toml::to_string(&scene).map_err(input)?;
+        Scene::parse(&text, &format!("{file} (with command-line overrides)"))?
+    };
     ked_runtime::output_dir::check(out, &[path])?;
     for w in ked_runtime::checks::pre_run_warnings(&scene) {
         eprintln!("ked: warning: {w}");

@@ -33,6 +33,14 @@ pub enum Geometry {
         /// Length of the link, m.
         length: f64,
     },
+    /// A linkage in the general form, moved by the generic kinematics
+    /// (`crate::motion::Tabulated`).
+    Linkage {
+        /// Its number of beams.
+        beams: usize,
+        /// The period of its motion, s.
+        period: f64,
+    },
 }
 
 use crate::short_number as num;
@@ -65,6 +73,7 @@ impl fmt::Display for Geometry {
             Geometry::DrivenLink { hub_radius, length } => {
                 write!(f, "driven link (hub radius {} m, length {} m)", num(hub_radius), num(length))
             }
+            Geometry::Linkage { beams, period } => write!(f, "linkage of {beams} beams (period {} s)", num(period)),
         }
     }
 }

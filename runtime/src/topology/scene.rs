@@ -3,7 +3,10 @@
 //! against the field's dimension by [`crate::units`], one table per link for its section and
 //! effects.
 //!
-//! A file in this format is not (yet) a `ked run` scene: `ked kinematics` reads it.
+//! A file in this format is a `ked run` scene too: the run's settings (`[model]`,
+//! `[effects]`, `[integrator]`, `[run]`, `[limits]`, a drive's `mode`, `stiffness`, `inertia`
+//! and the material's `yield_strain`) are read by [`crate::scene::Scene::parse_linkage`] and
+//! accepted here unread.
 
 use serde::Deserialize;
 
@@ -106,6 +109,17 @@ struct RawScene {
     drive: Vec<RawDrive>,
     #[serde(default)]
     mass: Vec<RawMass>,
+    // The run's settings: read by `crate::scene::Scene::parse_linkage`.
+    #[allow(dead_code)]
+    model: Option<toml::Value>,
+    #[allow(dead_code)]
+    effects: Option<toml::Value>,
+    #[allow(dead_code)]
+    integrator: Option<toml::Value>,
+    #[allow(dead_code)]
+    run: Option<toml::Value>,
+    #[allow(dead_code)]
+    limits: Option<toml::Value>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -113,6 +127,8 @@ struct RawScene {
 struct RawMaterial {
     density: Raw,
     youngs_modulus: Raw,
+    #[allow(dead_code)]
+    yield_strain: Option<toml::Value>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -210,6 +226,13 @@ struct RawDrive {
     start_angle: Option<Raw>,
     ramp_time: Option<Raw>,
     table: Option<Vec<[Raw; 2]>>,
+    // How the elastic model holds the driven link: read by `crate::scene::Scene::parse_linkage`.
+    #[allow(dead_code)]
+    mode: Option<toml::Value>,
+    #[allow(dead_code)]
+    stiffness: Option<toml::Value>,
+    #[allow(dead_code)]
+    inertia: Option<toml::Value>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -81,6 +81,10 @@ fn lumped_mass(lm: &crate::scene::LumpedMass) -> f64 {
 
 /// The general form of a shorthand scene.
 pub fn expand(scene: &Scene) -> Result<Linkage, String> {
+    // A general scene is its own linkage: its tables, read here.
+    if let MechanismSpec::Linkage { file, text } = &scene.mechanism {
+        return super::scene::parse(text, file).map_err(|e| e.to_string());
+    }
     let law = match scene.drive.profile {
         DriveProfile::Constant => DriveLaw::Constant {
             start_angle: scene.drive.start_angle.0,
@@ -100,7 +104,7 @@ pub fn expand(scene: &Scene) -> Result<Linkage, String> {
         law,
     };
     let mut masses = Vec::new();
-    let (links, joints) = match scene.mechanism {
+    let (links, joints) = match &scene.mechanism {
         MechanismSpec::Fourbar {
             ground,
             crank,
@@ -114,7 +118,7 @@ pub fn expand(scene: &Scene) -> Result<Linkage, String> {
                 coupler: coupler.0,
                 rocker: rocker.0,
             };
-            let fb = FourBar::new(Ground::default(), lengths, branch(b)).map_err(|e| e.to_string())?;
+            let fb = FourBar::new(Ground::default(), lengths, branch(*b)).map_err(|e| e.to_string())?;
             let s = fb.solve(start).map_err(|e| e.to_string())?;
             let (a, bpos) = (s[1].start, s[2].end());
             let links = vec![
@@ -146,7 +150,7 @@ pub fn expand(scene: &Scene) -> Result<Linkage, String> {
                 rod: rod.0,
                 offset: offset.0,
             };
-            let sc = SliderCrank::new(Ground::default(), lengths, branch(b)).map_err(|e| e.to_string())?;
+            let sc = SliderCrank::new(Ground::default(), lengths, branch(*b)).map_err(|e| e.to_string())?;
             let s = sc.solve(start).map_err(|e| e.to_string())?;
             let (a, bpos) = (s[1].start, s[1].end());
             let slider_mass: f64 = scene.lumped_masses.iter().filter(|m| m.joint == "slider").map(lumped_mass).sum();
@@ -194,6 +198,7 @@ pub fn expand(scene: &Scene) -> Result<Linkage, String> {
             )];
             (links, joints)
         }
+        MechanismSpec::Linkage { .. } => return Err("a general scene is expanded from its own tables (above)".into()),
     };
     for lm in &scene.lumped_masses {
         let mass = lumped_mass(lm);

@@ -1,0 +1,244 @@
+//! The general example scenes (`scenes/linkages/`) end to end (issue 12 item 7): `ked run`,
+//! `ked modes`, `ked effects` and `ked forces` on every example the elastic model supports,
+//! each checked against something it must satisfy; the examples whose joints the elastic
+//! model does not have yet are refused by name, in a list of their own (when the joint lands,
+//! the file moves from one list to the other).
+//!
+//! The link states of these runs come from the generic kinematics, tabulated
+//! (`ked_runtime::motion::Tabulated`); the slider-crank example is also run as the
+//! `slider-crank` shorthand, whose link states are the closed forms, and the two must agree.
+
+use std::path::{Path, PathBuf};
+
+use ked_runtime::integrators::{Dynamics, LinearSystem};
+use ked_runtime::scene::Scene;
+use ked_runtime::simulate::System;
+
+/// Examples the elastic model supports.
+const SUPPORTED: &[&str] = &["five-bar-two-drives.toml", "offset-slider-crank-flexible-crank.toml", "stephenson-iii-six-bar.toml"];
+
+/// Examples it refuses today, and the words of the refusal (the joint kind it lacks).
+const NOT_YET_MODELLED: &[(&str, &str)] = &[
+    ("watt-ii-six-bar.toml", "brackets off the axis"),
+    ("whitworth-quick-return.toml", "a slider on a moving guide"),
+];
+
+fn example(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/linkages").join(name)
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ked-linkage-runs-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn ked(args: &[&str]) -> (bool, Option<i32>, String, String) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_ked")).args(args).output().unwrap();
+    (
+        o.status.success(),
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// The peak |midspan bending strain| of every flexible link under the quasi-static loads of
+/// the rigid motion, K(t) x = f(t), at 72 instants of the period: the order the run's peaks
+/// must have at these speeds (the drives turn far below the first natural frequencies).
+fn quasi_static_peaks(scene: &Scene) -> Vec<(String, f64)> {
+    let mut sys = System::new(scene).unwrap();
+    let period = std::f64::consts::TAU / sys.drive.speed().abs();
+    let mut peaks: Vec<(String, f64)> = sys.model.links.iter().map(|l| (l.name.to_string(), 0.0)).collect();
+    for i in 0..72 {
+        let t = period * i as f64 / 72.0;
+        sys.rechoose(t, true).unwrap();
+        let mut ls = LinearSystem::zeros(sys.dofs());
+        sys.evaluate(t, &mut ls).unwrap();
+        let x = sys.expand(&ls.stiffness.clone().lu().solve(&ls.force).expect("a regular stiffness"));
+        let (_, states) = sys.states(t).unwrap();
+        for (j, p) in peaks.iter_mut().enumerate() {
+            if !sys.model.links[j].rigid {
+                p.1 = p.1.max(sys.model.strain(j, 0.5 * sys.model.links[j].length, &states, x.as_slice()).0.abs());
+            }
+        }
+    }
+    peaks.into_iter().filter(|p| p.1 > 0.0).collect()
+}
+
+#[test]
+fn ked_run_modes_effects_and_forces_work_on_every_supported_example() {
+    for name in SUPPORTED {
+        let path = example(name);
+        let p = path.to_str().unwrap();
+        let scene = Scene::load(&path).unwrap();
+
+        // run: a steady state, peaks of the quasi-static order.
+        let out = temp_dir(&format!("run-{name}"));
+        let (ok, _, stdout, stderr) = ked(&["run", p, "--quiet", "--out", out.to_str().unwrap()]);
+        assert!(ok, "{name}: ked run failed: {stderr}");
+        assert!(stdout.contains("revolutions"), "{name}: {stdout}");
+        for f in ["strains.csv", "summary.json", "report.md", "dofs.csv"] {
+            assert!(out.join(f).is_file(), "{name}: no {f}");
+        }
+        for (link, qs) in quasi_static_peaks(&scene) {
+            let line = stdout
+                .lines()
+                .find(|l| l.trim_start().starts_with(&format!("{link}: midspan bending strain")))
+                .unwrap_or_else(|| panic!("{name}: no peak of {link} in {stdout}"));
+            let peaks: Vec<f64> = line.split("strain").nth(1).unwrap().split("microstrain").next().unwrap().split('/').map(|v| v.trim().parse().unwrap()).collect();
+            let dynamic = peaks[0].abs().max(peaks[1].abs()) * 1e-6;
+            let ratio = dynamic / qs;
+            eprintln!("{name}: {link}: peak midspan strain {:.2} microstrain, quasi-static {:.2}, ratio {ratio:.4}", dynamic * 1e6, qs * 1e6);
+            // Far below resonance the dynamic peak is the quasi-static one amplified by a few
+            // per cent at most (the low-speed test follows the ratio to 1).
+            assert!((0.8..1.25).contains(&ratio), "{name}: {link}: dynamic {dynamic:e} against quasi-static {qs:e}");
+        }
+        std::fs::remove_dir_all(&out).unwrap();
+
+        // modes: at every crank angle the frequencies ascend, and the lowest is that of a
+        // flexible link between pinned–pinned (its ends may be held more, never less: a
+        // joint's other links do not move it elastically at that frequency) and clamped–free
+        // bounds of the uniform beam: within 0.9 and 2.5 times the lowest pinned–pinned
+        // frequency (π/2L²)√(EI/μ) of the flexible links.
+        let out = temp_dir(&format!("modes-{name}"));
+        let (ok, _, stdout, stderr) = ked(&["modes", p, "--out", out.to_str().unwrap(), "--step-deg", "10", "--count", "4"]);
+        assert!(ok, "{name}: ked modes failed: {stderr}");
+        let sys = System::new(&scene).unwrap();
+        let pinned = sys
+            .model
+            .links
+            .iter()
+            .filter(|l| !l.rigid)
+            .map(|l| std::f64::consts::PI / (2.0 * l.length * l.length) * (l.ei / l.mass_per_length).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        let modes = std::fs::read_to_string(out.join("modes.csv")).unwrap();
+        let header: Vec<&str> = modes.lines().next().unwrap().split(',').collect();
+        let col = |h: &str| header.iter().position(|c| *c == h).unwrap_or_else(|| panic!("{name}: {header:?}"));
+        let (angle, variant, mode, freq) = (col("crank_deg"), col("variant"), col("mode"), col("frequency_hz"));
+        let mut last: Option<(String, f64)> = None;
+        let mut angles = 0;
+        for row in modes.lines().skip(1) {
+            let f: Vec<&str> = row.split(',').collect();
+            if f[variant] != "elastic" {
+                continue;
+            }
+            let hz: f64 = f[freq].parse().unwrap();
+            if f[mode] == "1" {
+                angles += 1;
+                assert!((0.9 * pinned..2.5 * pinned).contains(&hz), "{name}: mode 1 at {} deg: {hz} Hz, pinned-pinned {pinned} Hz", f[angle]);
+            } else if let Some((a, prev)) = &last {
+                assert!(a == f[angle] && hz >= *prev, "{name}: {row}");
+            }
+            last = Some((f[angle].to_string(), hz));
+        }
+        assert_eq!(angles, 36, "{name}: {stdout}");
+        std::fs::remove_dir_all(&out).unwrap();
+
+        // effects: every effect's run reaches a steady state with finite peaks.
+        let (ok, _, stdout, stderr) = ked(&["effects", p]);
+        assert!(ok, "{name}: ked effects failed: {stderr}");
+        assert!(!stdout.contains("NaN") && !stdout.contains("inf"), "{name}: {stdout}");
+
+        // forces: reactions and torques over the period, the power balance closed.
+        let out = temp_dir(&format!("forces-{name}"));
+        let (ok, _, stdout, stderr) = ked(&["forces", p, "--out", out.to_str().unwrap()]);
+        assert!(ok, "{name}: ked forces failed: {stderr}");
+        let csv = std::fs::read_to_string(out.join("forces.csv")).unwrap();
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let column = |h: &str| header.iter().position(|c| *c == h).unwrap();
+        let (power, rate) = (column("drive_power_W"), column("energy_rate_W"));
+        let rows: Vec<Vec<f64>> = csv.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+        let scale = rows.iter().map(|r| r[power].abs()).fold(0.0, f64::max);
+        let worst = rows.iter().map(|r| (r[power] - r[rate]).abs()).fold(0.0, f64::max);
+        eprintln!("{name}: ked forces: {} rows, power balance {:.2e} of the peak drive power {scale:.3} W", rows.len(), worst / scale);
+        assert!(scale > 0.0 && worst < 1e-8 * scale, "{name}: power balance {worst:e} of {scale:e}: {stdout}");
+        for d in &["torque_N_m"] {
+            assert!(header.iter().any(|h| h.ends_with(d)), "{name}: {header:?}");
+        }
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}
+
+#[test]
+fn the_examples_with_joints_the_elastic_model_lacks_are_refused_by_name() {
+    for (name, words) in NOT_YET_MODELLED {
+        let path = example(name);
+        let out = temp_dir(&format!("refused-{name}"));
+        let (ok, code, _, stderr) = ked(&["run", path.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap()]);
+        assert!(!ok && code.is_some(), "{name}: ked run was not refused");
+        assert!(stderr.contains(words), "{name}: {stderr}");
+        assert!(!out.exists(), "{name}: a refused run wrote {}", out.display());
+        // `ked forces` needs no elastic model: it works on them.
+        let (ok, _, _, stderr) = ked(&["forces", path.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert!(ok, "{name}: ked forces: {stderr}");
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}
+
+/// The offset slider-crank example in the general format (generic kinematics, tabulated; the
+/// generic axial force for K_G) against the same mechanism as the `slider-crank` shorthand
+/// (closed forms): the same steady state. And the cost per revolution of each.
+#[test]
+fn the_general_slider_crank_runs_as_its_shorthand_does() {
+    let general = std::fs::read_to_string(example("offset-slider-crank-flexible-crank.toml")).unwrap();
+    let shorthand = r#"
+        [mechanism]
+        type = "slider-crank"
+        crank = "60 mm"
+        rod = "240 mm"
+        offset = "20 mm"
+        [drive]
+        speed = "600 rpm"
+        [material]
+        density = "7850 kg/m^3"
+        youngs_modulus = "200 GPa"
+        [section]
+        width = "20 mm"
+        depth = "6 mm"
+        [model]
+        element = "quintic"
+        elements_per_link = 2
+        axial = "flexible"
+        [links.coupler]
+        rigid = true
+        [[lumped_masses]]
+        joint = "slider"
+        mass = "200 g"
+        [effects]
+        geometric_stiffness = true
+        damping_ratio = 0.02
+        damping_band = ["500 Hz", "3000 Hz"]
+        [integrator]
+        method = "newmark"
+        step_deg = 0.5
+        [run]
+        steady_tolerance = 1e-6
+        max_revolutions = 50
+        start = "quasi-static"
+        steady_state = "integrate"
+    "#;
+    let general = general.replace("start = \"quasi-static\"", "start = \"quasi-static\"\nsteady_state = \"integrate\"");
+    let mut peaks = Vec::new();
+    for (what, text) in [("general", general.as_str()), ("shorthand", shorthand)] {
+        let scene = Scene::parse(text, what).unwrap();
+        let mut sys = System::new(&scene).unwrap();
+        let mut integ = ked_runtime::simulate::integrator(&scene.integrator, sys.dofs());
+        let start = std::time::Instant::now();
+        let r = ked_runtime::simulate::run(&scene, &mut sys, integ.as_mut(), |_, _| {}).unwrap();
+        let per_rev = start.elapsed().as_secs_f64() / r.revolutions as f64;
+        let peak = r.samples.iter().map(|s| s.strains[0].0.abs()).fold(0.0, f64::max);
+        eprintln!(
+            "offset slider-crank, {what}: {} revolutions, crank peak midspan strain {:.6} microstrain, {:.1} ms per revolution",
+            r.revolutions,
+            peak * 1e6,
+            per_rev * 1e3
+        );
+        peaks.push((peak, r.revolutions, r.samples.len()));
+    }
+    let (g, s) = (peaks[0], peaks[1]);
+    assert_eq!((g.1, g.2), (s.1, s.2), "revolutions and samples");
+    // The table's interpolation is within 1e-10 of the motion (motion::TABLE_TOL): the peaks
+    // agree far inside 1e-6.
+    assert!((g.0 - s.0).abs() <= 1e-6 * s.0, "general {} against shorthand {}", g.0, s.0);
+}
