@@ -658,9 +658,9 @@ impl Layout {
         };
         // Joint points off a beam's nodes ride on rigid arms (brackets) from a node: (site,
         // link, node, arm from the node in the link's frame).
-        let mut brackets: Vec<(usize, usize, usize, Vec2)> = Vec::new();
+        let mut brackets: Vec<(usize, usize, usize, Vec2, &'static str)> = Vec::new();
         // Joint points of a flexible beam that fall between its nodes: (site, link, ξ, arm).
-        let mut embedded: Vec<(usize, usize, f64, Vec2)> = Vec::new();
+        let mut embedded: Vec<(usize, usize, f64, Vec2, &'static str)> = Vec::new();
         let mut joint_sites = Vec::new();
         for j in &linkage.joints {
             let mut pair = [0; 2];
@@ -704,13 +704,13 @@ impl Layout {
                                 ));
                             }
                             if !embedded.iter().any(|e| e.0 == site) {
-                                embedded.push((site, i, x, [side.point[0] - x, side.point[1]]));
+                                embedded.push((site, i, x, [side.point[0] - x, side.point[1]], intern(&j.name)));
                             }
                             continue;
                         };
                         if !brackets.iter().any(|b| b.0 == site) {
                             let arm = [side.point[0] - length * node as f64 / n as f64, side.point[1]];
-                            brackets.push((site, i, node, arm));
+                            brackets.push((site, i, node, arm, intern(&j.name)));
                         }
                     }
                     LinkKind::Block { .. } if !same(side.point, [0.0, 0.0]) => {
@@ -1022,9 +1022,17 @@ impl Layout {
         let mut joint_rows = Vec::new();
         // Brackets: the joint's point follows its node rigidly, U_C = U_n − ψ (R a)_y and
         // V_C = V_n + ψ (R a)_x for the arm a and the node's rotation ψ = w'.
-        for &(site, li, node, arm) in &brackets {
-            // Nothing elastic joined there: nothing to hold.
-            let Some(uv) = group_dofs[group[site]] else { continue };
+        // A point's (U, V): none where its group is held (the ground: then the rows hold the
+        // beam there); `None` where nothing elastic is joined to it (nothing to hold).
+        let point_dofs = |site: usize| {
+            if fixed_group(group[site]) {
+                Some([None, None])
+            } else {
+                group_dofs[group[site]]
+            }
+        };
+        for &(site, li, node, arm, joint) in &brackets {
+            let Some(uv) = point_dofs(site) else { continue };
             let b = beam_of(li);
             let nd = &beam_nodes[b][node];
             let term = |dof: Option<usize>, a: f64, cb: f64, sb: f64| dof.map(|dof| TrigTerm { dof, link: b, a, b: cb, c: sb });
@@ -1034,16 +1042,13 @@ impl Layout {
             ] {
                 let terms: Vec<TrigTerm> = row.into_iter().flatten().collect();
                 if !terms.is_empty() {
-                    joint_rows.push(JointRow::Trig {
-                        joint: group_name(group[site]),
-                        terms,
-                    });
+                    joint_rows.push(JointRow::Trig { joint, terms });
                 }
             }
         }
         // Points between a flexible beam's nodes: held to the element that holds them.
-        for &(site, li, xi, arm) in &embedded {
-            let Some(uv) = group_dofs[group[site]] else { continue };
+        for &(site, li, xi, arm, joint) in &embedded {
+            let Some(uv) = point_dofs(site) else { continue };
             let b = beam_of(li);
             let els = &elements[links[b].elements.clone()];
             let tol = 1e-9 * links[b].length;
@@ -1053,7 +1058,7 @@ impl Layout {
                 .expect("ξ lies on the beam");
             for (axis, point) in uv.into_iter().enumerate() {
                 joint_rows.push(JointRow::Embedded {
-                    joint: group_name(group[site]),
+                    joint,
                     embedded: Box::new(Embedded {
                         beam: b,
                         kind: links[b].kind,
@@ -1850,6 +1855,28 @@ points",
             row.coefficients(&states, |d, [v, _, _]| if d == psi { g_psi += v } else { g_c += v });
             let moved = -g_psi * small / g_c;
             assert!((moved - exact[axis]).abs() < 1e-13, "axis {axis}: {moved:e} vs {:e}", exact[axis]);
+        }
+    }
+
+    /// A bracket pinned to the ground (the bell crank's pivot 5 mm off its axis) holds the
+    /// beam's node through its arm: two rows on the node's U, V and rotation alone.
+    #[test]
+    fn a_bracket_on_the_ground_holds_its_node() {
+        let text = WATT
+            .replacen(
+                r#"points = [{ name = "C", at"#,
+                r#"points = [{ name = "P", at = ["0 mm", "-5 mm"] }, { name = "C", at"#,
+                1,
+            )
+            .replacen(r#"links = ["ground", "bellcrank.start"]"#, r#"links = ["ground", "bellcrank.P"]"#, 1);
+        let l = layout(&text, "watt-offset-pivot").unwrap();
+        let start = &l.elements[l.links[2].elements.start].dofs;
+        let held: Vec<&JointRow> = l.joint_rows.iter().filter(|r| r.joint() == "O4").collect();
+        assert_eq!(held.len(), 2, "{:?}", l.joint_rows);
+        for (axis, row) in held.iter().enumerate() {
+            let mut node = vec![start[axis].unwrap(), start[2].unwrap()];
+            node.sort_unstable();
+            assert_eq!(row.dofs(), node);
         }
     }
 
