@@ -43,7 +43,7 @@ impl From<PeriodicError> for Failure {
             PeriodicError::Run(r) => run_kind(r),
             PeriodicError::Integration { .. } => "diverged",
             PeriodicError::NotClosed { .. } => "not_steady",
-            PeriodicError::Adaptive | PeriodicError::NotPeriodic => "scene",
+            PeriodicError::Adaptive | PeriodicError::NotPeriodic | PeriodicError::Nonlinear => "scene",
             _ => "model",
         };
         Failure { kind, message: e.to_string() }

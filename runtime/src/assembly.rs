@@ -150,6 +150,9 @@ pub struct LinkEffects {
     pub centrifugal: Option<bool>,
     pub tangential: Option<bool>,
     pub geometric_stiffness: Option<bool>,
+    pub axial_force_stiffness: Option<bool>,
+    pub foreshortening: Option<bool>,
+    pub quartic_strain: Option<bool>,
 }
 
 impl LinkEffects {
@@ -161,6 +164,9 @@ impl LinkEffects {
             centrifugal: self.centrifugal.unwrap_or(terms.centrifugal),
             tangential: self.tangential.unwrap_or(terms.tangential),
             geometric_stiffness: self.geometric_stiffness.unwrap_or(terms.geometric_stiffness),
+            axial_force_stiffness: self.axial_force_stiffness.unwrap_or(terms.axial_force_stiffness),
+            foreshortening: self.foreshortening.unwrap_or(terms.foreshortening),
+            quartic_strain: self.quartic_strain.unwrap_or(terms.quartic_strain),
             ..*terms
         }
     }
@@ -238,8 +244,33 @@ pub struct Terms {
     pub frame_rate_terms: bool,
     /// The geometric stiffness of the axial force from the rigid-body inverse dynamics.
     pub geometric_stiffness: bool,
+    /// The next-order strain terms of ε = u′ + ½w′² (issue 16; the kernels
+    /// `nonlinear_strain::<AXIAL_FORCE, FORESHORTENING, QUARTIC>`), state-dependent internal
+    /// forces that make the step nonlinear ([`Model::internal_force`]):
+    /// - `axial_force_stiffness`: the w rows of ∂V₃, V₃ = ½EA∫u′w′², the bending stiffness of the
+    ///   elastic axial force EA u′ itself (on a link with it, in place of the rigid-body estimate
+    ///   of `geometric_stiffness`, which would count the same force twice);
+    /// - `foreshortening`: the u rows of ∂V₃, the pull of bending on the link's chord;
+    /// - `quartic_strain`: ∂V₄, V₄ = ⅛EA∫w′⁴, the stiffening of large bending.
+    pub axial_force_stiffness: bool,
+    pub foreshortening: bool,
+    pub quartic_strain: bool,
     pub gravity: Option<[f64; 2]>,
     pub rayleigh: (f64, f64),
+}
+
+impl Terms {
+    /// Whether an effect of the nonlinear strain is on anywhere (scene-wide here; per link
+    /// see [`Model::is_nonlinear`]).
+    pub fn nonlinear(&self) -> bool {
+        self.axial_force_stiffness || self.foreshortening || self.quartic_strain
+    }
+}
+
+/// Whether a link's geometric stiffness takes the rigid-body estimate of its axial force: not
+/// where `axial_force_stiffness` takes the elastic axial force itself.
+fn rigid_body_axial_force(terms: &Terms) -> bool {
+    terms.geometric_stiffness && !terms.axial_force_stiffness
 }
 
 /// Standard gravity, for weights given in force units.
@@ -618,6 +649,9 @@ impl Layout {
                     centrifugal: effects.centrifugal,
                     tangential: effects.tangential,
                     geometric_stiffness: effects.geometric_stiffness,
+                    axial_force_stiffness: effects.axial_force_stiffness,
+                    foreshortening: effects.foreshortening,
+                    quartic_strain: effects.quartic_strain,
                 },
                 clamped_root,
                 free_end,
@@ -733,7 +767,7 @@ impl Model {
     /// link; a disabled effect costs nothing but its test.
     pub fn assemble(&self, states: &[LinkState], terms: &Terms, out: &mut impl Scatter) {
         out.clear();
-        let axial = if self.links.iter().any(|l| l.effects.resolve(terms).geometric_stiffness) {
+        let axial = if self.links.iter().any(|l| rigid_body_axial_force(&l.effects.resolve(terms))) {
             let masses = self.beam_masses(terms.lumped_masses);
             // The kinematics that produced `states` refuses the dead centres where the joint
             // forces are singular, so this fails only for a mechanism without inverse
@@ -768,7 +802,7 @@ impl Model {
                 if rb != 0.0 {
                     add_scaled(&mut damp, &elastic, rb);
                 }
-                if terms.geometric_stiffness {
+                if rigid_body_axial_force(terms) {
                     let [p0, p1, p2] = crate::axial_force::shifted(&axial[el.link], el.start);
                     add_scaled(&mut stiff, &kern::geometric_stiffness_global(l, p0, p1, p2, c, s), 1.0);
                 }
@@ -804,6 +838,57 @@ impl Model {
         if let (Some(d), Some((k, j))) = (self.drive_dof, self.drive_spring) {
             out.add_diagonal(Part::Stiffness, d, k);
             out.add_diagonal(Part::Mass, d, j);
+        }
+    }
+
+    /// Whether an effect of the nonlinear strain is on for any flexible link: the model then has
+    /// an internal force g(x) ([`Model::internal_force`]) and its step is nonlinear.
+    pub fn is_nonlinear(&self, terms: &Terms) -> bool {
+        self.links.iter().any(|l| !l.rigid && l.effects.resolve(terms).nonlinear())
+    }
+
+    /// The internal force g(x) of the nonlinear strain effects on, in global axes, at the full
+    /// DOF vector `x` and the rigid configuration `states`: `force` is overwritten with g, and
+    /// the tangent ∂g/∂x is added into `tangent`.
+    ///
+    /// Per element, like the element blocks of [`Model::assemble`]: the DOFs are rotated to
+    /// the link frame (s = Tᵀ S), the kernel `nonlinear_strain` gives the local force and
+    /// tangent, and they are rotated back (T f, T K Tᵀ) and scattered at the free DOFs. The
+    /// equations of motion are then M a + C v + K x + g(x) = f.
+    pub fn internal_force(&self, states: &[LinkState], terms: &Terms, x: &[f64], force: &mut DVector<f64>, mut tangent: Tangent<'_>) {
+        force.fill(0.0);
+        for (index, el) in self.elements.iter().enumerate() {
+            let link = &self.links[el.link];
+            let t = link.effects.resolve(terms);
+            if link.rigid || !t.nonlinear() {
+                continue;
+            }
+            let (s, c) = states[el.link].angle.sin_cos();
+            let (n, per_node) = (link.kind.dofs(), link.kind.dofs_per_node());
+            let mut g = [0.0; 10];
+            self.element_vector(el, x, &mut g[..n]);
+            let local = to_local(&g[..n], per_node, c, s);
+            with_kernels!(link.kind, kern => {
+                let (f, k) = with_flags!(
+                    kern::nonlinear_strain,
+                    [t.axial_force_stiffness, t.foreshortening, t.quartic_strain],
+                    (el.length, link.ea, (&local[..n]).try_into().expect("the element's DOFs"))
+                );
+                let (f, k) = to_global(f, k, per_node, c, s);
+                scatter_vec(force, &el.free, &f);
+                match &mut tangent {
+                    Tangent::Dense(m) => scatter(m, &el.free, &k),
+                    Tangent::Sparse { layout, values } => {
+                        let mut p = layout.positions[index].iter();
+                        for &(j, _) in &el.free {
+                            for &(i, _) in &el.free {
+                                values[*p.next().expect("a position per entry")] += k[i][j];
+                            }
+                        }
+                    }
+                    Tangent::None => {}
+                }
+            });
         }
     }
 
@@ -964,6 +1049,14 @@ impl Scatter for SparseAssembled<'_> {
     }
 }
 
+/// Where [`Model::internal_force`] adds the tangent ∂g/∂x: a dense matrix over the model's
+/// DOFs, the values of a matrix on the model's [`SparseLayout`], or nowhere.
+pub enum Tangent<'a> {
+    Dense(&'a mut DMatrix<f64>),
+    Sparse { layout: &'a SparseLayout, values: &'a mut [f64] },
+    None,
+}
+
 /// Dense assembled matrices, reused between calls.
 #[derive(Clone, Debug)]
 pub struct Assembled {
@@ -1032,6 +1125,30 @@ pub(crate) fn to_local(g: &[f64], per_node: usize, c: f64, s: f64) -> [f64; 10] 
         out[iw] = -s * u + c * v;
     }
     out
+}
+
+/// Local (u, w, w', …) force and tangent to global axes: T f and T K Tᵀ, T rotating each
+/// node's (u, w) by the link angle (the inverse of [`to_local`]).
+fn to_global<const N: usize>(mut f: [f64; N], mut k: [[f64; N]; N], per_node: usize, c: f64, s: f64) -> ([f64; N], [[f64; N]; N]) {
+    for node in 0..2 {
+        let (iu, iw) = (node * per_node, node * per_node + 1);
+        let (fu, fw) = (f[iu], f[iw]);
+        f[iu] = c * fu - s * fw;
+        f[iw] = s * fu + c * fw;
+        // Rows: K ← T K.
+        for j in 0..N {
+            let (a, b) = (k[iu][j], k[iw][j]);
+            k[iu][j] = c * a - s * b;
+            k[iw][j] = s * a + c * b;
+        }
+        // Columns: K ← K Tᵀ.
+        for row in k.iter_mut() {
+            let (a, b) = (row[iu], row[iw]);
+            row[iu] = c * a - s * b;
+            row[iw] = s * a + c * b;
+        }
+    }
+    (f, k)
 }
 
 #[cfg(test)]

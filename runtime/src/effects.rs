@@ -10,7 +10,7 @@
 
 use std::time::Instant;
 
-use crate::assembly::{Assembled, Terms};
+use crate::assembly::{Assembled, Tangent, Terms};
 use crate::kinematics::{Drive, LinkState, Mechanism};
 use crate::link_field::strain_peaks;
 use crate::scene::Scene;
@@ -28,13 +28,16 @@ pub enum Effect {
     LumpedMasses,
     Gravity,
     Damping,
+    AxialForceStiffness,
+    Foreshortening,
+    QuarticStrain,
 }
 
 /// Standard gravity along −Y, the gravity an effects study switches on where a scene has none.
 const GRAVITY: [f64; 2] = [0.0, -crate::assembly::STANDARD_GRAVITY];
 
 impl Effect {
-    pub const ALL: [Effect; 9] = [
+    pub const ALL: [Effect; 12] = [
         Effect::RigidBodyLoad,
         Effect::Gyroscopic,
         Effect::Centrifugal,
@@ -44,6 +47,9 @@ impl Effect {
         Effect::LumpedMasses,
         Effect::Gravity,
         Effect::Damping,
+        Effect::AxialForceStiffness,
+        Effect::Foreshortening,
+        Effect::QuarticStrain,
     ];
 
     /// The key in the scene's `[effects]`.
@@ -58,6 +64,9 @@ impl Effect {
             Effect::LumpedMasses => "lumped_masses",
             Effect::Gravity => "gravity",
             Effect::Damping => "damping",
+            Effect::AxialForceStiffness => "axial_force_stiffness",
+            Effect::Foreshortening => "foreshortening",
+            Effect::QuarticStrain => "quartic_strain",
         }
     }
 
@@ -73,6 +82,9 @@ impl Effect {
             Effect::LumpedMasses => t.lumped_masses,
             Effect::Gravity => t.gravity.is_some(),
             Effect::Damping => t.rayleigh != (0.0, 0.0),
+            Effect::AxialForceStiffness => t.axial_force_stiffness,
+            Effect::Foreshortening => t.foreshortening,
+            Effect::QuarticStrain => t.quartic_strain,
         }
     }
 
@@ -90,6 +102,9 @@ impl Effect {
             Effect::LumpedMasses => t.lumped_masses = on,
             Effect::Gravity => t.gravity = if on { t.gravity.or(Some(GRAVITY)) } else { None },
             Effect::Damping => t.rayleigh = if on { scene_damping } else { (0.0, 0.0) },
+            Effect::AxialForceStiffness => t.axial_force_stiffness = on,
+            Effect::Foreshortening => t.foreshortening = on,
+            Effect::QuarticStrain => t.quartic_strain = on,
         }
         t
     }
@@ -98,7 +113,10 @@ impl Effect {
 /// The median time of one assembly over a revolution of configurations, seconds.
 ///
 /// `configs` rigid configurations spread over a revolution are solved once; then `batches`
-/// passes over them are timed, and the median pass is divided by `configs`.
+/// passes over them are timed, and the median pass is divided by `configs`. With a nonlinear
+/// strain effect on, an assembly includes one evaluation of the internal force and its
+/// tangent (what each Newton iteration adds; the iterations and factorisations they take
+/// are in the run-time column of [`contributions`]).
 pub fn assembly_time(sys: &System, terms: &Terms, configs: usize, batches: usize) -> Result<f64, RunError> {
     let period = std::f64::consts::TAU / sys.drive.speed().abs();
     let states: Vec<Vec<LinkState>> = (0..configs)
@@ -110,11 +128,16 @@ pub fn assembly_time(sys: &System, terms: &Terms, configs: usize, batches: usize
         })
         .collect::<Result<_, _>>()?;
     let mut out = Assembled::new(sys.model.dofs);
+    let nonlinear = sys.model.is_nonlinear(terms);
+    let (x, mut g) = (vec![0.0; sys.model.dofs], nalgebra::DVector::zeros(sys.model.dofs));
     let mut times = Vec::with_capacity(batches);
     for _ in 0..batches {
         let start = Instant::now();
         for s in &states {
             sys.model.assemble(s, terms, &mut out);
+            if nonlinear {
+                sys.model.internal_force(s, terms, &x, &mut g, Tangent::Dense(&mut out.stiffness));
+            }
             std::hint::black_box(&out);
         }
         times.push(start.elapsed().as_secs_f64() / configs as f64);
@@ -168,6 +191,9 @@ pub struct Contribution {
     pub peaks: Result<Vec<f64>, String>,
     /// The assembly time the effect adds (with it on minus with it off), seconds per assembly.
     pub cost: f64,
+    /// The run to the steady state with the effect switched, over the scene's own run (wall
+    /// time; what a nonlinear effect's Newton iterations cost shows here).
+    pub run_ratio: f64,
 }
 
 /// The baseline and the effect-by-effect contributions for one scene.
@@ -185,7 +211,9 @@ pub fn contributions(scene: &Scene) -> Result<Study, RunError> {
     let sys = System::new(scene)?;
     let base_terms = sys.terms;
     let damping = scene.effects.rayleigh();
+    let started = Instant::now();
     let baseline = peak_strains(scene, None)?;
+    let baseline_run = started.elapsed().as_secs_f64();
     let (configs, batches) = (72, 301);
     let time = |t: &Terms| assembly_time(&sys, t, configs, batches);
     let baseline_assembly = time(&base_terms)?;
@@ -196,13 +224,21 @@ pub fn contributions(scene: &Scene) -> Result<Study, RunError> {
             continue; // a scene without damping has no damping to switch on
         }
         let switched = effect.set(&base_terms, !in_scene, damping);
+        let started = Instant::now();
         let peaks = peak_strains(scene, Some(switched)).map_err(|e| match e {
             RunError::NotSteady { revolutions, .. } => format!("no steady state in {revolutions} revolutions"),
             e => e.to_string(),
         });
         let (on, off) = if in_scene { (base_terms, switched) } else { (switched, base_terms) };
+        let run_ratio = started.elapsed().as_secs_f64() / baseline_run;
         let cost = assembly_cost(&sys, &on, &off, configs, batches)?;
-        rows.push(Contribution { effect, in_scene, peaks, cost });
+        rows.push(Contribution {
+            effect,
+            in_scene,
+            peaks,
+            cost,
+            run_ratio,
+        });
     }
     Ok(Study {
         links: sys.model.links.iter().map(|l| l.name).collect(),
@@ -231,8 +267,8 @@ pub fn contributions_markdown(title: &str, s: &Study) -> String {
     for l in &s.links {
         let _ = write!(md, " {l} peak µε (change) |");
     }
-    let _ = writeln!(md, " cost µs/assembly |");
-    let _ = writeln!(md, "|---|---|---|{}---|", "---|".repeat(s.links.len()));
+    let _ = writeln!(md, " cost µs/assembly | run time × |");
+    let _ = writeln!(md, "|---|---|---|{}---|---|", "---|".repeat(s.links.len()));
     for r in &s.rows {
         let _ = write!(
             md,
@@ -257,7 +293,7 @@ pub fn contributions_markdown(title: &str, s: &Study) -> String {
                 }
             }
         }
-        let _ = writeln!(md, " {:+.2} |", 1e6 * r.cost);
+        let _ = writeln!(md, " {:+.2} | {:.2} |", 1e6 * r.cost, r.run_ratio);
     }
     md
 }
@@ -280,6 +316,9 @@ pub fn bench(scene: &Scene, configs: usize, batches: usize) -> Result<Vec<BenchR
         terms = e.set(&terms, true, damping);
     }
     let order = [
+        Effect::QuarticStrain,
+        Effect::Foreshortening,
+        Effect::AxialForceStiffness,
         Effect::GeometricStiffness,
         Effect::FrameRateTerms,
         Effect::Gyroscopic,

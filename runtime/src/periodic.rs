@@ -79,6 +79,13 @@ pub enum PeriodicError {
     Adaptive,
     #[error("run.steady_state = \"shooting\" needs a periodic drive (drive.profile = \"constant\"): a spin-up is not periodic")]
     NotPeriodic,
+    /// Shooting's one Newton step on the monodromy closes the orbit only for a linear step
+    /// map; a nonlinear strain effect (issue 16) makes it nonlinear.
+    #[error(
+        "run.steady_state = \"shooting\" needs a linear model: a nonlinear strain effect (axial_force_stiffness, \
+         foreshortening or quartic_strain) is on; use steady_state = \"integrate\""
+    )]
+    Nonlinear,
     #[error(
         "no periodic solution at {rpm:.3} rpm: a Floquet multiplier is 1 (resonance; I - Phi is singular, nearest \
          multiplier {re:.9} {im:+.9}i){mode}"
@@ -586,6 +593,9 @@ pub fn shoot(
     if scene.drive.profile != DriveProfile::Constant {
         return Err(PeriodicError::NotPeriodic);
     }
+    if sys.is_nonlinear() {
+        return Err(PeriodicError::Nonlinear);
+    }
     let full = carries_acceleration(params);
     let (period, steps) = period_and_steps(scene, sys);
     let dt = period / steps as f64;
@@ -787,7 +797,11 @@ pub const AUTO_SHOOTING_MAX_DOFS: usize = 32;
 pub fn resolve(scene: &Scene, independent_dofs: usize) -> SteadyStateMethod {
     match scene.run.steady_state {
         Some(m) => m,
-        None if scheme(&scene.integrator).is_some() && scene.drive.profile == DriveProfile::Constant && independent_dofs <= AUTO_SHOOTING_MAX_DOFS => {
+        None if scheme(&scene.integrator).is_some()
+            && scene.drive.profile == DriveProfile::Constant
+            && independent_dofs <= AUTO_SHOOTING_MAX_DOFS
+            && !scene.has_nonlinear_effects() =>
+        {
             SteadyStateMethod::Shooting
         }
         None => SteadyStateMethod::Integrate,

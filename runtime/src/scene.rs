@@ -405,6 +405,9 @@ pub struct LinkSpec {
     pub centrifugal: Option<bool>,
     pub tangential: Option<bool>,
     pub geometric_stiffness: Option<bool>,
+    pub axial_force_stiffness: Option<bool>,
+    pub foreshortening: Option<bool>,
+    pub quartic_strain: Option<bool>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -444,6 +447,17 @@ pub struct Effects {
     /// rigid-body inverse dynamics. Off by default: the thesis' linear theory drops it.
     #[serde(default)]
     pub geometric_stiffness: bool,
+    /// The next-order strain terms of ε = u′ + ½w′² (`crate::assembly::Terms`): the bending
+    /// stiffness of the elastic axial force EA u′ (in place of `geometric_stiffness`' rigid-body
+    /// estimate on a link with both), the foreshortening of the chord by bending, and the
+    /// quartic strain energy ⅛EA∫w′⁴. Each makes the step nonlinear: the implicit
+    /// integrators iterate with Newton, and the steady state is integrated, not shot.
+    #[serde(default)]
+    pub axial_force_stiffness: bool,
+    #[serde(default)]
+    pub foreshortening: bool,
+    #[serde(default)]
+    pub quartic_strain: bool,
     /// Gravity vector in global axes (e.g. `[0, "-9.80665 m/s^2"]`); absent: no gravity.
     #[serde(default, deserialize_with = "pair_acceleration")]
     pub gravity: Option<[Quantity; 2]>,
@@ -457,6 +471,18 @@ pub struct Effects {
     pub damping_ratio: Option<f64>,
     #[serde(default, deserialize_with = "pair_frequency")]
     pub damping_band: Option<[Quantity; 2]>,
+}
+
+impl Scene {
+    /// Whether a nonlinear strain effect is on, scene-wide or for a link (its step is then
+    /// nonlinear: Newton in the implicit integrators, no shooting).
+    pub fn has_nonlinear_effects(&self) -> bool {
+        let fx = &self.effects;
+        fx.axial_force_stiffness
+            || fx.foreshortening
+            || fx.quartic_strain
+            || self.links.values().any(|l| [l.axial_force_stiffness, l.foreshortening, l.quartic_strain].contains(&Some(true)))
+    }
 }
 
 impl Effects {
@@ -487,6 +513,9 @@ impl Default for Effects {
             lumped_masses: true,
             frame_rate_terms: true,
             geometric_stiffness: false,
+            axial_force_stiffness: false,
+            foreshortening: false,
+            quartic_strain: false,
             gravity: None,
             rayleigh_alpha: 0.0,
             rayleigh_beta: 0.0,
@@ -850,6 +879,48 @@ impl Scene {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(field, crate::short_number(v), "must be finite and not negative"));
             }
+        }
+        // The nonlinear strain effects (issue 16), scene-wide and per link.
+        let mut nonlinear = Vec::new();
+        let fx = &self.effects;
+        for (key, on) in [
+            ("axial_force_stiffness", fx.axial_force_stiffness),
+            ("foreshortening", fx.foreshortening),
+            ("quartic_strain", fx.quartic_strain),
+        ] {
+            if on {
+                nonlinear.push((format!("effects.{key}"), key));
+            }
+        }
+        for (name, link) in &self.links {
+            for (key, on) in [
+                ("axial_force_stiffness", link.axial_force_stiffness),
+                ("foreshortening", link.foreshortening),
+                ("quartic_strain", link.quartic_strain),
+            ] {
+                if on == Some(true) {
+                    nonlinear.push((format!("links.{name}.{key}"), key));
+                }
+            }
+        }
+        for (field, key) in &nonlinear {
+            if *key == "axial_force_stiffness" && self.model.axial == Axial::Rigid {
+                return Err(bad(
+                    field,
+                    "true".into(),
+                    "needs model.axial = \"flexible\": with the axial DOFs condensed out (axial = \"rigid\") the elastic axial force is zero",
+                ));
+            }
+        }
+        if let (Some((field, _)), Some(SteadyStateMethod::Shooting)) = (nonlinear.first(), self.run.steady_state) {
+            return Err(bad(
+                "run.steady_state",
+                "shooting".into(),
+                &format!(
+                    "needs a linear model, and {field} = true makes the step nonlinear (one Newton step on the monodromy is exact only \
+                     for a linear revolution): use steady_state = \"integrate\""
+                ),
+            ));
         }
         let methods = ["newmark", "generalized-alpha", "runge-kutta"];
         if !methods.contains(&self.integrator.method.as_str()) {

@@ -5,7 +5,7 @@ use std::f64::consts::TAU;
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::assembly::{Assembled, Model, SparseAssembled, SparseLayout, Terms};
+use crate::assembly::{Assembled, Model, SparseAssembled, SparseLayout, Tangent, Terms};
 use crate::constraints::{Constraints, Reduction, REPIVOT_RATIO};
 use crate::integrators::{ConditionNumbers, Dynamics, Integrator, IntegratorError, LinearSystem, State, StepStats};
 use crate::kinematics::{
@@ -153,6 +153,9 @@ pub struct System {
     pub repivots: usize,
     /// The sparse layout when the implicit integrators are to assemble and factor sparse.
     sparse: Option<SparseLayout>,
+    /// For the nonlinear strain effects with eliminated constraints: g and ∂g/∂x over the
+    /// full DOFs, and x = T x_r (allocated at the first call).
+    internal: Option<(DVector<f64>, DMatrix<f64>, DVector<f64>)>,
 }
 
 /// From this many unknowns on, a model without eliminated constraints is assembled and
@@ -180,6 +183,9 @@ impl System {
             lumped_masses: fx.lumped_masses,
             frame_rate_terms: fx.frame_rate_terms,
             geometric_stiffness: fx.geometric_stiffness,
+            axial_force_stiffness: fx.axial_force_stiffness,
+            foreshortening: fx.foreshortening,
+            quartic_strain: fx.quartic_strain,
             gravity: fx.gravity.map(|[x, y]| [x.0, y.0]),
             rayleigh,
         };
@@ -207,6 +213,7 @@ impl System {
             None
         };
         Ok(System {
+            internal: None,
             sparse,
             assembled: Assembled::new(n),
             tmp: DMatrix::zeros(n, nr),
@@ -317,6 +324,45 @@ impl Dynamics for System {
 
     fn sparsity(&self) -> Option<std::sync::Arc<crate::integrators::sparse::Pattern>> {
         self.sparse.as_ref().map(|l| l.pattern.clone())
+    }
+
+    fn is_nonlinear(&self) -> bool {
+        self.model.is_nonlinear(&self.terms)
+    }
+
+    /// g(x) of the nonlinear strain effects ([`Model::internal_force`]); with eliminated
+    /// constraints, g_r = Tᵀ g(T x_r) and ∂g_r/∂x_r = Tᵀ (∂g/∂x) T (g depends on x alone, so
+    /// the moving [T] adds no rate terms).
+    fn internal_force(&mut self, t: f64, x: &DVector<f64>, force: &mut DVector<f64>, tangent: Option<&mut LinearSystem>) -> Result<(), IntegratorError> {
+        let model_err = |message: String| IntegratorError::Model { time: t, message };
+        let states = self.model.mechanism.solve(self.drive.crank(t)).map_err(|e| model_err(e.to_string()))?;
+        match (&self.reduction, tangent) {
+            (None, None) => self.model.internal_force(&states, &self.terms, x.as_slice(), force, Tangent::None),
+            (None, Some(LinearSystem { sparse: Some(sp), .. })) => {
+                let layout = self.sparse.as_ref().ok_or_else(|| model_err("a sparse system given to a dense model".into()))?;
+                let values = &mut sp.stiffness.values;
+                self.model.internal_force(&states, &self.terms, x.as_slice(), force, Tangent::Sparse { layout, values });
+            }
+            (None, Some(ls)) => self.model.internal_force(&states, &self.terms, x.as_slice(), force, Tangent::Dense(&mut ls.stiffness)),
+            (Some(red), tangent) => {
+                let n = self.model.dofs;
+                let (g, k, xf) = self.internal.get_or_insert_with(|| (DVector::zeros(n), DMatrix::zeros(n, n), DVector::zeros(n)));
+                xf.gemv(1.0, &red.t, x, 0.0);
+                let with_tangent = tangent.is_some();
+                k.fill(0.0);
+                let target = if with_tangent { Tangent::Dense(k) } else { Tangent::None };
+                self.model.internal_force(&states, &self.terms, xf.as_slice(), g, target);
+                force.gemv_tr(1.0, &red.t, g, 0.0);
+                if let Some(ls) = tangent {
+                    if ls.sparse.is_some() {
+                        return Err(model_err("a sparse system given to a model with eliminated constraints".into()));
+                    }
+                    self.tmp.gemm(1.0, k, &red.t, 0.0);
+                    ls.stiffness.gemm_tr(1.0, &red.t, &self.tmp, 1.0);
+                }
+            }
+        }
+        Ok(())
     }
 
     fn evaluate(&mut self, t: f64, sys: &mut LinearSystem) -> Result<(), IntegratorError> {

@@ -102,7 +102,7 @@ impl From<ked_runtime::periodic::PeriodicError> for Failure {
             PeriodicError::Resonance { .. } => exit::MODEL,
             PeriodicError::NotClosed { .. } => exit::NOT_STEADY,
             // A scene whose integrator or drive shooting cannot use.
-            PeriodicError::Adaptive | PeriodicError::NotPeriodic => exit::BAD_INPUT,
+            PeriodicError::Adaptive | PeriodicError::NotPeriodic | PeriodicError::Nonlinear => exit::BAD_INPUT,
         };
         Failure { code, message: e.to_string() }
     }

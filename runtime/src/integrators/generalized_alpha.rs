@@ -42,6 +42,23 @@
 //!
 //! `state.a` after a step is the algorithmic acceleration a_{n+1}; for α_m ≠ α_f it does not
 //! satisfy the equation of motion at t_{n+1} (for Newmark it does).
+//!
+//! **Nonlinear models** ([`Dynamics::is_nonlinear`]: M a + C v + K x + g(x) = f, g the
+//! internal force of the nonlinear strain) take the same balance with g(x_{n+1−α_f}), now
+//! nonlinear in a_{n+1}, solved by Newton's method from a_n:
+//!
+//! ```text
+//! R(a) = f* − α_m M* a_n − (1 − α_m) M* a − C* v_{n+1−α_f}(a) − K* x_{n+1−α_f}(a) − g(x_{n+1−α_f}(a))
+//! S_T Δa = R(a),   S_T = S + (1 − α_f) β h² ∂g/∂x
+//! ```
+//!
+//! until ‖R‖∞ ≤ [`NEWTON_TOLERANCE`](super::NEWTON_TOLERANCE) of the step's force level, or
+//! fails with [`IntegratorError::NotConverged`] after
+//! [`NEWTON_MAX_ITERATIONS`](super::NEWTON_MAX_ITERATIONS). S_T is refactored at the first
+//! iteration and again only when the residual falls by less than [`REFACTOR_RATIO`] in an
+//! iteration (modified Newton otherwise: the nonlinear terms are a correction, and the first
+//! tangent of a step is close to the last). A linear model never enters this path: its step
+//! is the linear one above, bit for bit.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -49,6 +66,46 @@ use super::lu::ConditionNumbers;
 use super::solver::{FactorError, Solver};
 use super::{all_finite, check_dimensions, consistent_acceleration};
 use super::{Block, Dynamics, Integrator, IntegratorError, LinearSystem, State, StepStats};
+use super::{NEWTON_MAX_ITERATIONS, NEWTON_TOLERANCE};
+
+/// Newton refactors the tangent when an iteration reduces the residual by less than this
+/// factor (a contraction slower than 0.1 per iteration costs more solves than a factorisation).
+pub const REFACTOR_RATIO: f64 = 0.1;
+
+/// The storage of Newton's iteration for a nonlinear model.
+#[derive(Clone, Debug)]
+struct NewtonWork {
+    /// M, C and K + ∂g/∂x at the iterate (the matrices of `sys` copied, the tangent added).
+    tangent: LinearSystem,
+    /// x̃ and ṽ: x_{n+1−α_f} and v_{n+1−α_f} less their a_{n+1} parts.
+    x_tilde: DVector<f64>,
+    v_tilde: DVector<f64>,
+    /// The iterate a, the residual, g(x), the right-hand side of the linear step.
+    a: DVector<f64>,
+    r: DVector<f64>,
+    g: DVector<f64>,
+    b: DVector<f64>,
+}
+
+impl NewtonWork {
+    fn new(sys: &LinearSystem) -> Self {
+        let mut tangent = match &sys.sparse {
+            Some(sp) => LinearSystem::sparse(&sp.mass.pattern),
+            None => LinearSystem::zeros(sys.dofs()),
+        };
+        tangent.copy_from(sys);
+        let z = DVector::zeros(sys.dofs());
+        NewtonWork {
+            tangent,
+            x_tilde: z.clone(),
+            v_tilde: z.clone(),
+            a: z.clone(),
+            r: z.clone(),
+            g: z.clone(),
+            b: z,
+        }
+    }
+}
 
 /// The four parameters of the generalized-α family.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -111,6 +168,8 @@ pub struct GeneralizedAlpha {
     /// The right-hand side, then a_{n+1}.
     a: DVector<f64>,
     started: bool,
+    /// Newton's storage, for a nonlinear model (allocated at `start`).
+    newton: Option<Box<NewtonWork>>,
 }
 
 impl GeneralizedAlpha {
@@ -136,6 +195,7 @@ impl GeneralizedAlpha {
             v: DVector::zeros(n),
             a: DVector::zeros(n),
             started: false,
+            newton: None,
         }
     }
 
@@ -232,7 +292,108 @@ impl GeneralizedAlpha {
             self.x = DVector::zeros(n);
             self.v = DVector::zeros(n);
             self.a = DVector::zeros(n);
+            self.newton = None;
         }
+        if dynamics.is_nonlinear() && self.newton.is_none() {
+            self.newton = Some(Box::new(NewtonWork::new(&self.sys)));
+        }
+    }
+
+    /// One step of a nonlinear model: Newton's iteration on a_{n+1} (module docs); on error
+    /// `state` is left as it was.
+    fn advance_nonlinear(&mut self, dynamics: &mut dyn Dynamics, state: &mut State, h: f64) -> Result<StepStats, IntegratorError> {
+        let AlphaParameters { alpha_m, alpha_f, beta, gamma } = self.params;
+        let t_star = state.t + (1.0 - alpha_f) * h;
+        let t_next = state.t + h;
+        dynamics.evaluate(t_star, &mut self.sys)?;
+        if !self.sys.is_finite() {
+            return Err(IntegratorError::NonFinite { time: t_star });
+        }
+        let w = self.newton.get_or_insert_with(|| Box::new(NewtonWork::new(&self.sys)));
+        let (cm, cc, ck) = (1.0 - alpha_m, (1.0 - alpha_f) * gamma * h, (1.0 - alpha_f) * beta * h * h);
+        let (x, v, a) = (&state.x, &state.v, &state.a);
+        w.x_tilde.copy_from(x);
+        w.x_tilde.axpy((1.0 - alpha_f) * h, v, 1.0);
+        w.x_tilde.axpy((1.0 - alpha_f) * (0.5 - beta) * h * h, a, 1.0);
+        w.v_tilde.copy_from(v);
+        w.v_tilde.axpy((1.0 - alpha_f) * (1.0 - gamma) * h, a, 1.0);
+        // b = f − α_m M a_n − C ṽ − K x̃: the right-hand side of the linear step.
+        self.sys.residual(&w.x_tilde, &w.v_tilde, &mut w.b);
+        if alpha_m != 0.0 {
+            self.sys.add_mass_times(-alpha_m, a, &mut w.b);
+        }
+        let b_norm = w.b.amax();
+        w.a.copy_from(a);
+        let mut stats = StepStats {
+            accepted: 1,
+            evaluations: 1,
+            ..StepStats::default()
+        };
+        let mut previous = f64::INFINITY;
+        let mut iteration = 0;
+        loop {
+            // The iterate's x_{n+1−α_f} (in self.x) and the tangent at it.
+            self.x.copy_from(&w.x_tilde);
+            self.x.axpy(ck, &w.a, 1.0);
+            w.tangent.copy_from(&self.sys);
+            dynamics.internal_force(t_star, &self.x, &mut w.g, Some(&mut w.tangent))?;
+            // R = b − S a − g, with S a = (1 − α_m) M a + C (cc a) + K (ck a).
+            self.v.copy_from(&w.a);
+            self.v.scale_mut(cc);
+            self.a.copy_from(&w.a);
+            self.a.scale_mut(ck);
+            self.sys.residual(&self.a, &self.v, &mut w.r);
+            // residual() gave f − C (cc a) − K (ck a); subtract f and add b.
+            w.r -= &self.sys.force;
+            w.r += &w.b;
+            self.sys.add_mass_times(-cm, &w.a, &mut w.r);
+            w.r -= &w.g;
+            let residual = w.r.amax();
+            let scale = b_norm.max(w.g.amax());
+            if !residual.is_finite() {
+                return Err(IntegratorError::NonFinite { time: t_star });
+            }
+            if residual <= NEWTON_TOLERANCE * scale {
+                break;
+            }
+            if iteration == NEWTON_MAX_ITERATIONS {
+                return Err(IntegratorError::NotConverged {
+                    time: t_next,
+                    iterations: iteration,
+                    residual: residual / scale,
+                    tolerance: NEWTON_TOLERANCE,
+                });
+            }
+            if iteration == 0 || residual > REFACTOR_RATIO * previous {
+                let refactored = self.lu.factor_combination(&w.tangent, cm, cc, ck).map_err(|e| match e {
+                    FactorError::NonFinite => IntegratorError::NonFinite { time: t_star },
+                    FactorError::Singular => IntegratorError::Singular { time: t_star },
+                })?;
+                stats.factorizations += refactored as usize;
+            }
+            previous = residual;
+            self.lu.solve_in_place(&mut w.r);
+            w.a += &w.r;
+            iteration += 1;
+        }
+        stats.newton_iterations = iteration;
+        // x_{n+1} = x + h v + h²((½ − β) a + β a_{n+1}),  v_{n+1} = v + h((1 − γ) a + γ a_{n+1})
+        self.a.copy_from(&w.a);
+        self.x.copy_from(x);
+        self.x.axpy(h, v, 1.0);
+        self.x.axpy((0.5 - beta) * h * h, a, 1.0);
+        self.x.axpy(beta * h * h, &self.a, 1.0);
+        self.v.copy_from(v);
+        self.v.axpy((1.0 - gamma) * h, a, 1.0);
+        self.v.axpy(gamma * h, &self.a, 1.0);
+        if !(all_finite(self.x.as_slice()) && all_finite(self.v.as_slice()) && all_finite(self.a.as_slice())) {
+            return Err(IntegratorError::NonFinite { time: t_next });
+        }
+        std::mem::swap(&mut state.x, &mut self.x);
+        std::mem::swap(&mut state.v, &mut self.v);
+        std::mem::swap(&mut state.a, &mut self.a);
+        state.t = t_next;
+        Ok(stats)
     }
 }
 
@@ -261,6 +422,9 @@ impl Integrator for GeneralizedAlpha {
         check_dimensions(dynamics, state, self.sys.dofs());
         let AlphaParameters { alpha_m, alpha_f, beta, gamma } = self.params;
         let h = dt;
+        if dynamics.is_nonlinear() {
+            return self.advance_nonlinear(dynamics, state, h);
+        }
         let t_star = state.t + (1.0 - alpha_f) * h;
         let t_next = state.t + h;
         let refactored = self.factor_effective(dynamics, t_star, h)?;
@@ -299,6 +463,7 @@ impl Integrator for GeneralizedAlpha {
             rejected: 0,
             evaluations: 1,
             factorizations: refactored as usize,
+            newton_iterations: 0,
         })
     }
 

@@ -217,7 +217,38 @@ pub trait Dynamics {
     fn sparsity(&self) -> Option<Arc<Pattern>> {
         None
     }
+    /// Whether the model has a state-dependent internal force g(x), so that its equations are
+    /// `M a + C v + K x + g(x) = f`: the implicit integrators then iterate each step with
+    /// Newton ([`NEWTON_TOLERANCE`]), the explicit ones put −g(x) on the right-hand side. A
+    /// linear model (the default) takes exactly the linear step.
+    fn is_nonlinear(&self) -> bool {
+        false
+    }
+    /// g(x) at time `t` into `force` (overwritten); with `tangent`, ∂g/∂x is added to its
+    /// stiffness (dense, or on this model's pattern as `tangent` is stored). Only called when
+    /// [`Dynamics::is_nonlinear`].
+    fn internal_force(&mut self, t: f64, x: &DVector<f64>, force: &mut DVector<f64>, tangent: Option<&mut LinearSystem>) -> Result<(), IntegratorError> {
+        let _ = (t, x, tangent);
+        force.fill(0.0);
+        Ok(())
+    }
 }
+
+/// Newton's convergence test for a nonlinear step: the residual of the balance,
+/// ‖R‖∞ ≤ `NEWTON_TOLERANCE` · ‖F‖∞, where F is the largest of the terms it balances (the
+/// external force with the inertia and damping of the predictor, and the internal forces
+/// K x + g(x) of the iterate): relative to the forces of the step, so that it does not depend
+/// on units or on how hard the mechanism is driven. 1e-9 lies three orders above the
+/// rounding of the assembled sums (1e-16 times the effective matrix' condition, ≤ 1e6 for
+/// the bundled scenes, equilibrated), and far below what the midspan strains show (a
+/// relative error of the force of 1e-9 moves them by about as much).
+pub const NEWTON_TOLERANCE: f64 = 1e-9;
+
+/// The Newton iterations a step may take before it fails with
+/// [`IntegratorError::NotConverged`]. The nonlinear terms are a correction to the linear step,
+/// and Newton converges from the previous acceleration in 2–4 iterations in the bundled scenes;
+/// 25 leaves room for a slower (modified-Newton) contraction.
+pub const NEWTON_MAX_ITERATIONS: usize = 25;
 
 /// Displacement, velocity and acceleration at time `t`.
 #[derive(Clone, Debug)]
@@ -258,6 +289,12 @@ pub enum IntegratorError {
     Stiff { time: f64, steps: usize, h_lambda: f64 },
     #[error("the model failed at t = {time} s: {message}")]
     Model { time: f64, message: String },
+    /// Newton's iteration of a nonlinear step did not reach [`NEWTON_TOLERANCE`].
+    #[error(
+        "Newton's iteration of the nonlinear strain did not converge at t = {time} s: residual {residual:.3e} (relative) after \
+         {iterations} iterations, tolerance {tolerance:.0e}; a smaller integrator.step_deg, or fewer nonlinear effects"
+    )]
+    NotConverged { time: f64, iterations: usize, residual: f64, tolerance: f64 },
 }
 
 /// Statistics of one call to [`Integrator::advance`].
@@ -271,6 +308,8 @@ pub struct StepStats {
     pub evaluations: usize,
     /// LU factorisations computed (the rest were reused, the matrix being unchanged).
     pub factorizations: usize,
+    /// Newton iterations of nonlinear steps (0 for a linear model).
+    pub newton_iterations: usize,
 }
 
 /// A time-stepping method.
@@ -294,7 +333,8 @@ pub(crate) fn all_finite(values: &[f64]) -> bool {
     values.iter().all(|x| x.is_finite())
 }
 
-/// `state.a = M⁻¹ (f − C v − K x)` at `state.t`: the consistent initial acceleration.
+/// `state.a = M⁻¹ (f − C v − K x − g(x))` at `state.t`: the consistent initial acceleration
+/// (g: the internal force of a nonlinear model).
 ///
 /// Evaluates the model into `sys` and factors M into `lu`; `r` is workspace of length n.
 pub(crate) fn consistent_acceleration(
@@ -311,6 +351,11 @@ pub(crate) fn consistent_acceleration(
     }
     lu.factor_mass(sys).map_err(|_| IntegratorError::Singular { time })?;
     sys.residual(&state.x, &state.v, r);
+    if dynamics.is_nonlinear() {
+        let mut g = DVector::zeros(r.len());
+        dynamics.internal_force(time, &state.x, &mut g, None)?;
+        *r -= g;
+    }
     lu.solve_mass(r);
     if !all_finite(r.as_slice()) {
         return Err(IntegratorError::NonFinite { time });

@@ -218,6 +218,8 @@ pub struct RungeKutta {
     x: DVector<f64>,
     v: DVector<f64>,
     r: DVector<f64>,
+    /// The internal force g(x) of a nonlinear model (length n).
+    g: DVector<f64>,
     /// The step error control proposes next (None: not yet known).
     next_step: Option<f64>,
     started: bool,
@@ -266,6 +268,7 @@ impl RungeKutta {
             x: DVector::zeros(n),
             v: DVector::zeros(n),
             r: DVector::zeros(n),
+            g: DVector::zeros(n),
             next_step: None,
             started: false,
             stiffness_stages: stiffness_stages(tableau),
@@ -290,7 +293,7 @@ impl RungeKutta {
         self.lu.condition_number()
     }
 
-    /// `out = F(t, y) = [v; M⁻¹(f − C v − K x)]`, evaluating the model unless `sys` is
+    /// `out = F(t, y) = [v; M⁻¹(f − C v − K x − g(x))]` (g: a nonlinear model's internal force), evaluating the model unless `sys` is
     /// already at `t` within this step. Returns (evaluations, factorisations) done.
     fn derivative(&mut self, dynamics: &mut dyn Dynamics, t: f64, y: Which, out: usize) -> Result<(usize, usize), IntegratorError> {
         let n = self.sys.dofs();
@@ -313,6 +316,11 @@ impl RungeKutta {
         self.x.copy_from(&y.rows(0, n));
         self.v.copy_from(&y.rows(n, n));
         self.sys.residual(&self.x, &self.v, &mut self.r);
+        if dynamics.is_nonlinear() {
+            // M a = f − C v − K x − g(x): the internal force of the nonlinear strain.
+            dynamics.internal_force(t, &self.x, &mut self.g, None)?;
+            self.r -= &self.g;
+        }
         self.lu.solve_in_place(&mut self.r);
         let k = &mut self.k[out];
         k.rows_mut(0, n).copy_from(&self.v);

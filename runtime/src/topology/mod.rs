@@ -77,6 +77,9 @@ pub struct LinkEffects {
     pub centrifugal: Option<bool>,
     pub tangential: Option<bool>,
     pub geometric_stiffness: Option<bool>,
+    pub axial_force_stiffness: Option<bool>,
+    pub foreshortening: Option<bool>,
+    pub quartic_strain: Option<bool>,
 }
 
 /// What a link is made of.

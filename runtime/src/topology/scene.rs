@@ -168,6 +168,9 @@ struct RawEffects {
     centrifugal: Option<bool>,
     tangential: Option<bool>,
     geometric_stiffness: Option<bool>,
+    axial_force_stiffness: Option<bool>,
+    foreshortening: Option<bool>,
+    quartic_strain: Option<bool>,
 }
 
 #[derive(Debug, Deserialize, Default, PartialEq, Eq)]
@@ -391,6 +394,9 @@ pub fn parse(text: &str, file: &str) -> Result<Linkage, LinkageSceneError> {
                         centrifugal: e.and_then(|e| e.centrifugal),
                         tangential: e.and_then(|e| e.tangential),
                         geometric_stiffness: e.and_then(|e| e.geometric_stiffness),
+                        axial_force_stiffness: e.and_then(|e| e.axial_force_stiffness),
+                        foreshortening: e.and_then(|e| e.foreshortening),
+                        quartic_strain: e.and_then(|e| e.quartic_strain),
                     },
                 }
             }

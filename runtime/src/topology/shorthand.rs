@@ -34,6 +34,9 @@ fn beam(scene: &Scene, name: &str, length: f64) -> Link {
                 centrifugal: spec.centrifugal,
                 tangential: spec.tangential,
                 geometric_stiffness: spec.geometric_stiffness,
+                axial_force_stiffness: spec.axial_force_stiffness,
+                foreshortening: spec.foreshortening,
+                quartic_strain: spec.quartic_strain,
             },
         },
         points: vec![
