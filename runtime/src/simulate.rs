@@ -847,6 +847,84 @@ pub fn integrator_name(spec: &crate::scene::IntegratorSpec) -> String {
 mod tests {
     use super::*;
 
+    /// The nonlinear strain effects are refused by field and value where they cannot work:
+    /// the elastic axial force with the axial DOFs condensed out, and shooting's linear
+    /// steady state.
+    #[test]
+    fn nonlinear_effects_are_refused_by_name_where_they_cannot_work() {
+        let base = include_str!("../scenes/hossne-fourbar.toml");
+        let rigid_axial = base
+            .replacen("axial = \"flexible\"", "axial = \"rigid\"", 1)
+            .replacen("[effects]", "[effects]\naxial_force_stiffness = true", 1);
+        assert_ne!(rigid_axial, base);
+        let e = Scene::parse(&rigid_axial, "a.toml").and_then(|s| s.validate("a.toml").map(|_| s)).unwrap_err().to_string();
+        assert!(e.contains("effects.axial_force_stiffness") && e.contains("model.axial"), "{e}");
+        let shooting = base.replacen("[effects]", "[effects]\nquartic_strain = true", 1).replacen("[run]", "[run]\nsteady_state = \"shooting\"", 1);
+        let e = Scene::parse(&shooting, "b.toml").and_then(|s| s.validate("b.toml").map(|_| s)).unwrap_err().to_string();
+        assert!(e.contains("run.steady_state") && e.contains("effects.quartic_strain"), "{e}");
+        // Per link too; and without shooting asked for, the steady state is integrated.
+        let per_link = base.replacen("[links.input]", "[links.output]\nforeshortening = true\n\n[links.input]", 1);
+        let scene = Scene::parse(&per_link, "c.toml").unwrap();
+        scene.validate("c.toml").unwrap();
+        assert!(scene.has_nonlinear_effects());
+        assert_eq!(crate::periodic::resolve(&scene, 6), crate::scene::SteadyStateMethod::Integrate);
+        let sys = System::new(&scene).unwrap();
+        assert!(sys.is_nonlinear());
+        assert!(!System::new(&Scene::parse(base, "d.toml").unwrap()).unwrap().is_nonlinear());
+    }
+
+    /// The internal force of the nonlinear strain effects through the whole model — rotation
+    /// to global axes, scatter, the constraint elimination (the bundled scene, dense) and the
+    /// sparse layout (the flexible-crank scene, 8 elements a link) — has the tangent of its own central differences.
+    /// g is a polynomial of degree 3 in x, so the central difference has an O(δ²) error only
+    /// (δ = 1e-4 of the state's size: 1e-8 relative), and the tolerance 1e-6 of the largest
+    /// tangent entry leaves room for it and for rounding (1e-16/δ² · ‖g‖ ≈ 1e-8).
+    #[test]
+    fn the_nonlinear_tangent_is_the_derivative_of_the_internal_force() {
+        let scenes = [
+            (include_str!("../scenes/hossne-fourbar.toml"), 1, false),
+            (include_str!("../scenes/hossne-fourbar-flexible-crank.toml"), 8, true),
+        ];
+        for (text, elements, sparse) in scenes {
+            let text = text
+                .replacen("elements_per_link = 1", &format!("elements_per_link = {elements}"), 1)
+                .replacen("[effects]", "[effects]\naxial_force_stiffness = true\nforeshortening = true\nquartic_strain = true", 1);
+            let scene = Scene::parse(&text, "nonlinear").unwrap();
+            let mut sys = System::new(&scene).unwrap();
+            assert!(sys.is_nonlinear());
+            assert_eq!(sys.is_sparse(), sparse, "{elements} elements");
+            let n = sys.dofs();
+            let t = 0.013;
+            let mut ls = LinearSystem::for_dynamics(&sys);
+            sys.evaluate(t, &mut ls).unwrap();
+            // A state of the size of the 373 rpm response: w ~ 1 % of a link, slopes ~ 0.05.
+            let x = DVector::from_fn(n, |i, _| 3e-3 * ((i as f64 * 1.7).sin() + 0.3));
+            let mut g = DVector::zeros(n);
+            let mut tangent = LinearSystem::for_dynamics(&sys);
+            sys.internal_force(t, &x, &mut g, Some(&mut tangent)).unwrap();
+            assert!(g.amax() > 0.0);
+            let dense = |ls: &LinearSystem| match &ls.sparse {
+                None => ls.stiffness.clone(),
+                Some(sp) => sp.stiffness.to_dense(),
+            };
+            let k = dense(&tangent);
+            let delta = 1e-4 * x.amax();
+            let mut worst: f64 = 0.0;
+            for j in 0..n {
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[j] += delta;
+                xm[j] -= delta;
+                let (mut gp, mut gm) = (DVector::zeros(n), DVector::zeros(n));
+                sys.internal_force(t, &xp, &mut gp, None).unwrap();
+                sys.internal_force(t, &xm, &mut gm, None).unwrap();
+                for i in 0..n {
+                    worst = worst.max((k[(i, j)] - (gp[i] - gm[i]) / (2.0 * delta)).abs());
+                }
+            }
+            assert!(worst <= 1e-6 * k.amax(), "{elements} elements: worst {worst:e} of {:e}", k.amax());
+        }
+    }
+
     /// Found by the long run of issue 7: the run summed its steps into the time, and the
     /// rounding of that sum shifted the crank angle by about 3e-10 rad a revolution, so that
     /// after 20 revolutions the steady state "changed" by 4.6e-10 a revolution instead of

@@ -39,14 +39,16 @@ import slidercrank  # noqa: E402
 LINKS = ("coupler", "output")
 
 
-def scene_text(rpm, zeta, geometric, elements, base="hossne-fourbar-beta.toml", beta_for=fourbar.beta_for):
-    """rpm: a number (rpm) or a ked speed string such as "150 rad/s"."""
+def scene_text(rpm, zeta, geometric, elements, base="hossne-fourbar-beta.toml", beta_for=fourbar.beta_for, extra=()):
+    """rpm: a number (rpm) or a ked speed string such as "150 rad/s"; extra: more [effects]
+    keys switched on (the nonlinear strain effects)."""
     speed = rpm if isinstance(rpm, str) else f"{rpm} rpm"
     s = open(os.path.join(HERE, base)).read()
     s, n0 = re.subn(r"(?m)^elements_per_link = .*$", f"elements_per_link = {elements}", s)
     s, n1 = re.subn(r'(?m)^speed = ".*"$', f'speed = "{speed}"', s)
     s, n2 = re.subn(r"(?m)^rayleigh_beta = .*$", f"rayleigh_beta = {beta_for(zeta)!r}", s)
-    s, n3 = re.subn(r"(?m)^geometric_stiffness = .*$", f"geometric_stiffness = {'true' if geometric else 'false'}", s)
+    on = "".join(f"\n{k} = true" for k in extra)
+    s, n3 = re.subn(r"(?m)^geometric_stiffness = .*$", f"geometric_stiffness = {'true' if geometric else 'false'}{on}", s)
     if (n0, n1, n2, n3) != (1, 1, 1, 1):
         raise SystemExit(f"{base}: expected one line each of elements_per_link, speed, rayleigh_beta, geometric_stiffness")
     return s
@@ -64,6 +66,7 @@ def run_ked(ked, rpm, zeta, geometric, elements, links=LINKS, **scene):
             raise SystemExit(f"ked run failed (rpm {rpm}, zeta {zeta}, geometric {geometric}):\n{r.stderr}")
         rows = list(csv.DictReader(open(os.path.join(out, "strains.csv"))))
         summary = json.load(open(os.path.join(out, "summary.json")))
+    run_ked.last_summary = summary
     data = {k: {} for k in links}
     for row in rows:
         if row["link"] in data:
@@ -140,13 +143,91 @@ def slider_crank(args):
             )
 
 
+# The nonlinear strain effects, each alone and together (issue 16 item 4): (label, K_G from the
+# rigid-body axial force, extra effects). axial_force_stiffness replaces the rigid-body K_G on
+# the links it is on (ked's assembly), so it runs with geometric_stiffness on as well.
+VARIANTS = [
+    ("linear", False, ()),
+    ("K_G (rigid-body P)", True, ()),
+    ("axial_force_stiffness", True, ("axial_force_stiffness",)),
+    ("K_G + foreshortening", True, ("foreshortening",)),
+    ("K_G + quartic_strain", True, ("quartic_strain",)),
+    ("all three", True, ("axial_force_stiffness", "foreshortening", "quartic_strain")),
+]
+
+
+def run_timed(ked, rpm, zeta, geometric, elements, extra, repeats, **scene):
+    """ked's strains and its median wall time over `repeats` runs of `ked run` (seconds)."""
+    import time
+
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        data, defl = run_ked(ked, rpm, zeta, geometric, elements, extra=extra, **scene)
+        times.append(time.perf_counter() - t0)
+    times.sort()
+    return data, defl, times[len(times) // 2], run_ked.last_summary
+
+
+def terms_table(args):
+    """Each nonlinear strain effect switched on alone and all together against the reference."""
+    fourbar_case = args.mechanism == "fourbar"
+    links = LINKS if fourbar_case else ("coupler",)
+    scene = {} if fourbar_case else dict(base="slider-crank-beta.toml", beta_for=slidercrank.beta_for)
+    elements = args.ked_elements or (1 if fourbar_case else 2)
+    print(f"ked: {elements} quintic element(s) per link; wall time of `ked run` (median of {args.repeats}) against the linear-with-K_G run")
+    print()
+    print("| speed | ζ | variant | link | reference + / − | ked + / − | peak diff | max diff / ref peak | corr | Newton it./step | run time × |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    speeds = args.rpm if fourbar_case else ["150rad/s"]
+    for zeta in args.zetas:
+        for speed in speeds:
+            if fourbar_case:
+                rows, peaks = reference(speed, zeta)
+                ked_speed = speed
+            else:
+                path = os.path.join(HERE, "results", run_slider_crank.case_name(speed, zeta))
+                ref = list(csv.DictReader(open(path)))
+                rows = [{"crank_deg": r["crank_deg"], "coupler_bending_ustrain": r["rod_bending_ustrain"], "coupler_axial_ustrain": r["rod_axial_ustrain"]} for r in ref]
+                peaks = None
+                for row in csv.DictReader(open(os.path.join(HERE, "results", "slidercrank-cases.csv"))):
+                    if row["speed"] == speed and float(row["zeta"]) == zeta and int(row["elements_per_link"]) == run_slider_crank.PRODUCTION_ELEMENTS and float(row["step_deg"]) == run_slider_crank.PRODUCTION_STEP:
+                        peaks = {"coupler": (float(row["rod_bending_max"]), float(row["rod_bending_min"]))}
+                ked_speed = speed.replace("rad/s", " rad/s")
+            if rows is None:
+                continue
+            base_time = None
+            for label, geometric, extra in VARIANTS:
+                data, _, wall, summary = run_timed(args.ked, ked_speed, zeta, geometric, elements, extra, args.repeats, links=links, **scene)
+                if label.startswith("K_G (rigid"):
+                    base_time = wall
+                newton = summary.get("newton_iterations_per_step")
+                for link in links:
+                    a = compare(data, rows, peaks, link)
+                    rp = peaks[link]
+                    ref_peak = max(abs(rp[0]), abs(rp[1]))
+                    ked_peak = max(abs(a[0]), abs(a[1]))
+                    print(
+                        f"| {speed} | {zeta * 100:g} % | {label} | {link} | {rp[0]:.1f} / {rp[1]:.1f} | {a[0]:.1f} / {a[1]:.1f} | {(ked_peak - ref_peak) / ref_peak * 100:+.1f} % "
+                        f"| {a[2] * 100:.1f} % | {a[3]:.3f} | {'' if newton is None else f'{newton:.2f}'} | {'' if base_time is None else f'{wall / base_time:.2f}'} |",
+                        flush=True,
+                    )
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--ked", default=os.path.join(ROOT, "target", "release", "ked"))
     ap.add_argument("--ked-elements", type=int, default=None, help="ked's elements per link (default: the bundled scenes', 1 quintic for the four-bar, 2 for the slider-crank)")
     ap.add_argument("--rpm", type=int, nargs="*", default=run_reference.SPEEDS)
     ap.add_argument("--mechanism", choices=["fourbar", "slider-crank"], default="fourbar")
+    ap.add_argument("--terms", action="store_true", help="the nonlinear strain effects alone and together (issue 16 item 4)")
+    ap.add_argument("--zetas", type=float, nargs="*", default=[0.02])
+    ap.add_argument("--repeats", type=int, default=1)
     args = ap.parse_args()
+    if args.terms:
+        if not os.path.exists(args.ked):
+            raise SystemExit(f"{args.ked} not found: cargo build --release --bin ked")
+        return terms_table(args)
     if not os.path.exists(args.ked):
         raise SystemExit(f"{args.ked} not found: cargo build --release --bin ked")
     if args.mechanism == "slider-crank":

@@ -8,6 +8,7 @@ mod allocation;
 mod convergence;
 mod energy;
 mod lu;
+mod nonlinear;
 mod stiffness;
 mod tableau;
 
