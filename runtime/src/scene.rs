@@ -481,7 +481,10 @@ impl Scene {
         fx.axial_force_stiffness
             || fx.foreshortening
             || fx.quartic_strain
-            || self.links.values().any(|l| [l.axial_force_stiffness, l.foreshortening, l.quartic_strain].contains(&Some(true)))
+            || self
+                .links
+                .values()
+                .any(|l| [l.axial_force_stiffness, l.foreshortening, l.quartic_strain].contains(&Some(true)))
     }
 }
 

@@ -341,12 +341,17 @@ impl Dynamics for System {
             (None, Some(LinearSystem { sparse: Some(sp), .. })) => {
                 let layout = self.sparse.as_ref().ok_or_else(|| model_err("a sparse system given to a dense model".into()))?;
                 let values = &mut sp.stiffness.values;
-                self.model.internal_force(&states, &self.terms, x.as_slice(), force, Tangent::Sparse { layout, values });
+                self.model
+                    .internal_force(&states, &self.terms, x.as_slice(), force, Tangent::Sparse { layout, values });
             }
-            (None, Some(ls)) => self.model.internal_force(&states, &self.terms, x.as_slice(), force, Tangent::Dense(&mut ls.stiffness)),
+            (None, Some(ls)) => self
+                .model
+                .internal_force(&states, &self.terms, x.as_slice(), force, Tangent::Dense(&mut ls.stiffness)),
             (Some(red), tangent) => {
                 let n = self.model.dofs;
-                let (g, k, xf) = self.internal.get_or_insert_with(|| (DVector::zeros(n), DMatrix::zeros(n, n), DVector::zeros(n)));
+                let (g, k, xf) = self
+                    .internal
+                    .get_or_insert_with(|| (DVector::zeros(n), DMatrix::zeros(n, n), DVector::zeros(n)));
                 xf.gemv(1.0, &red.t, x, 0.0);
                 let with_tangent = tangent.is_some();
                 k.fill(0.0);
@@ -857,10 +862,18 @@ mod tests {
             .replacen("axial = \"flexible\"", "axial = \"rigid\"", 1)
             .replacen("[effects]", "[effects]\naxial_force_stiffness = true", 1);
         assert_ne!(rigid_axial, base);
-        let e = Scene::parse(&rigid_axial, "a.toml").and_then(|s| s.validate("a.toml").map(|_| s)).unwrap_err().to_string();
+        let e = Scene::parse(&rigid_axial, "a.toml")
+            .and_then(|s| s.validate("a.toml").map(|_| s))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("effects.axial_force_stiffness") && e.contains("model.axial"), "{e}");
-        let shooting = base.replacen("[effects]", "[effects]\nquartic_strain = true", 1).replacen("[run]", "[run]\nsteady_state = \"shooting\"", 1);
-        let e = Scene::parse(&shooting, "b.toml").and_then(|s| s.validate("b.toml").map(|_| s)).unwrap_err().to_string();
+        let shooting = base
+            .replacen("[effects]", "[effects]\nquartic_strain = true", 1)
+            .replacen("[run]", "[run]\nsteady_state = \"shooting\"", 1);
+        let e = Scene::parse(&shooting, "b.toml")
+            .and_then(|s| s.validate("b.toml").map(|_| s))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("run.steady_state") && e.contains("effects.quartic_strain"), "{e}");
         // Per link too; and without shooting asked for, the steady state is integrated.
         let per_link = base.replacen("[links.input]", "[links.output]\nforeshortening = true\n\n[links.input]", 1);
@@ -886,9 +899,11 @@ mod tests {
             (include_str!("../scenes/hossne-fourbar-flexible-crank.toml"), 8, true),
         ];
         for (text, elements, sparse) in scenes {
-            let text = text
-                .replacen("elements_per_link = 1", &format!("elements_per_link = {elements}"), 1)
-                .replacen("[effects]", "[effects]\naxial_force_stiffness = true\nforeshortening = true\nquartic_strain = true", 1);
+            let text = text.replacen("elements_per_link = 1", &format!("elements_per_link = {elements}"), 1).replacen(
+                "[effects]",
+                "[effects]\naxial_force_stiffness = true\nforeshortening = true\nquartic_strain = true",
+                1,
+            );
             let scene = Scene::parse(&text, "nonlinear").unwrap();
             let mut sys = System::new(&scene).unwrap();
             assert!(sys.is_nonlinear());

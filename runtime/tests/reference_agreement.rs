@@ -20,6 +20,11 @@ fn temp_dir(tag: &str) -> PathBuf {
 /// `tools/reference/hossne-fourbar-beta.toml` at `rpm` (compare.py's substitution), run by
 /// `ked run`; returns link → crank angle (rounded to 1e-6°, mod 360) → midspan bending µε.
 fn run_ked(rpm: u32) -> BTreeMap<String, BTreeMap<i64, f64>> {
+    run_ked_with(rpm, &[])
+}
+
+/// As [`run_ked`], with more `[effects]` keys switched on.
+fn run_ked_with(rpm: u32, effects: &[&str]) -> BTreeMap<String, BTreeMap<i64, f64>> {
     let text = std::fs::read_to_string(reference_dir().join("hossne-fourbar-beta.toml")).unwrap();
     let speed_lines = text.lines().filter(|l| l.starts_with("speed = ")).count();
     assert_eq!(speed_lines, 1, "hossne-fourbar-beta.toml: one speed line expected");
@@ -28,13 +33,18 @@ fn run_ked(rpm: u32) -> BTreeMap<String, BTreeMap<i64, f64>> {
         .map(|l| {
             if l.starts_with("speed = ") {
                 format!("speed = \"{rpm} rpm\"")
+            } else if l == "[effects]" {
+                std::iter::once(l.to_string())
+                    .chain(effects.iter().map(|e| format!("{e} = true")))
+                    .collect::<Vec<_>>()
+                    .join("\n")
             } else {
                 l.to_string()
             }
         })
         .collect::<Vec<_>>()
         .join("\n");
-    let dir = temp_dir(&format!("{rpm}rpm"));
+    let dir = temp_dir(&format!("{rpm}rpm-{}", effects.join("-")));
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, text).unwrap();
     let out = dir.join("out");
@@ -146,4 +156,37 @@ fn the_deflection_warning_threshold_is_the_one_the_reference_table_gives() {
     let rounded = (derived * 1e4).floor() / 1e4;
     eprintln!("1 % crossings: {limits:?}; threshold {rounded}");
     assert_eq!(ked_runtime::checks::LINEAR_MODEL_DEFLECTION, rounded);
+}
+
+/// The largest difference over the 8° angles of the reference, relative to its peak, per link.
+fn worst_difference(ked: &BTreeMap<String, BTreeMap<i64, f64>>, reference: &[(i64, [f64; 2])]) -> [f64; 2] {
+    let mut out = [0.0; 2];
+    for (i, link) in ["coupler", "output"].into_iter().enumerate() {
+        let peak = reference.iter().map(|(_, v)| v[i].abs()).fold(0.0, f64::max);
+        out[i] = reference
+            .iter()
+            .map(|(key, v)| (ked[link].get(key).unwrap_or_else(|| panic!("no {link} sample")) - v[i]).abs() / peak)
+            .fold(0.0, f64::max);
+    }
+    out
+}
+
+/// At 373 rpm (4.2 % deflection/length) the geometric stiffness of the elastic axial force
+/// (`axial_force_stiffness`, Newton in the Newmark step) instead of the rigid-body estimate
+/// halves the output link's largest pointwise difference from the exact reference: measured
+/// 38.2 % with K_G and 16.8 % with it (`tools/reference/results/compare-terms.md`); the
+/// bounds 30 % and 20 % sit between them and the measurement, so the test fails if the
+/// effect stops acting or Newton converges to something else.
+#[test]
+fn the_elastic_axial_force_halves_the_output_gap_at_373_rpm() {
+    let reference = reference(373, "2");
+    let linear = worst_difference(&run_ked(373), &reference);
+    let elastic = worst_difference(&run_ked_with(373, &["axial_force_stiffness"]), &reference);
+    eprintln!(
+        "373 rpm output: K_G {:.1} %, axial_force_stiffness {:.1} %",
+        100.0 * linear[1],
+        100.0 * elastic[1]
+    );
+    assert!(linear[1] > 0.30, "K_G alone: {:.1} %", 100.0 * linear[1]);
+    assert!(elastic[1] < 0.20, "axial_force_stiffness: {:.1} %", 100.0 * elastic[1]);
 }

@@ -252,6 +252,9 @@ const NOTHING: Terms = Terms {
     lumped_masses: false,
     frame_rate_terms: false,
     geometric_stiffness: false,
+    axial_force_stiffness: false,
+    foreshortening: false,
+    quartic_strain: false,
     gravity: None,
     rayleigh: (0.0, 0.0),
 };

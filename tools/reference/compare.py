@@ -198,7 +198,12 @@ def terms_table(args):
                 continue
             base_time = None
             for label, geometric, extra in VARIANTS:
-                data, _, wall, summary = run_timed(args.ked, ked_speed, zeta, geometric, elements, extra, args.repeats, links=links, **scene)
+                try:
+                    data, _, wall, summary = run_timed(args.ked, ked_speed, zeta, geometric, elements, extra, args.repeats, links=links, **scene)
+                except SystemExit as e:
+                    reason = str(e).strip().splitlines()[-1].replace("|", "/")[:160]
+                    print(f"| {speed} | {zeta * 100:g} % | {label} | – | ked failed: {reason} | | | | | | |", flush=True)
+                    continue
                 if label.startswith("K_G (rigid"):
                     base_time = wall
                 newton = summary.get("newton_iterations_per_step")

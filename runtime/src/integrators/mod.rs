@@ -4,6 +4,10 @@
 //! M(t) a + C(t) v + K(t) x = f(t)
 //! ```
 //!
+//! with, for a nonlinear model ([`Dynamics::is_nonlinear`]), an internal force g(x) on the
+//! left (the nonlinear strain effects): the implicit methods then iterate each step with
+//! Newton on the model's tangent, the explicit ones take −g(x) on the right-hand side.
+//!
 //! The model ([`Dynamics`]) fills the matrices at any time; an [`Integrator`] advances a
 //! [`State`]. Problem, method and linear solver are kept apart (as in diffsol).
 //!
@@ -294,7 +298,12 @@ pub enum IntegratorError {
         "Newton's iteration of the nonlinear strain did not converge at t = {time} s: residual {residual:.3e} (relative) after \
          {iterations} iterations, tolerance {tolerance:.0e}; a smaller integrator.step_deg, or fewer nonlinear effects"
     )]
-    NotConverged { time: f64, iterations: usize, residual: f64, tolerance: f64 },
+    NotConverged {
+        time: f64,
+        iterations: usize,
+        residual: f64,
+        tolerance: f64,
+    },
 }
 
 /// Statistics of one call to [`Integrator::advance`].

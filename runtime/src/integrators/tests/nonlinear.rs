@@ -77,7 +77,10 @@ fn implicit_methods_stay_second_order_on_a_nonlinear_problem() {
         let p = slope(&hs, &errors);
         eprintln!("{name}: slope {p:.3}, errors {errors:?}, Newton iterations {newton:?}");
         assert!((p - 2.0).abs() <= 0.3, "{name}: slope {p:.3}");
-        assert!(newton.iter().zip([40, 80, 160, 320]).all(|(n, s)| *n >= s), "{name}: at least one iteration a step: {newton:?}");
+        assert!(
+            newton.iter().zip([40, 80, 160, 320]).all(|(n, s)| *n >= s),
+            "{name}: at least one iteration a step: {newton:?}"
+        );
     }
 }
 
