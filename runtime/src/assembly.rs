@@ -1136,11 +1136,11 @@ fn to_global<const N: usize>(mut f: [f64; N], mut k: [[f64; N]; N], per_node: us
         f[iu] = c * fu - s * fw;
         f[iw] = s * fu + c * fw;
         // Rows: K ← T K.
-        for j in 0..N {
-            let (a, b) = (k[iu][j], k[iw][j]);
-            k[iu][j] = c * a - s * b;
-            k[iw][j] = s * a + c * b;
+        let (mut ru, mut rw) = (k[iu], k[iw]);
+        for (u, w) in ru.iter_mut().zip(rw.iter_mut()) {
+            (*u, *w) = (c * *u - s * *w, s * *u + c * *w);
         }
+        (k[iu], k[iw]) = (ru, rw);
         // Columns: K ← K Tᵀ.
         for row in k.iter_mut() {
             let (a, b) = (row[iu], row[iw]);

@@ -245,7 +245,8 @@ impl GeneralizedAlpha {
 
     /// Advances every column of `block` from `t` by one step `dt`, with the same evaluation
     /// instant, effective matrix and update as [`Integrator::advance`], one factorisation
-    /// for all columns.
+    /// for all columns. The linear part only: a nonlinear model's internal force is not in it
+    /// (shooting refuses such models, `crate::periodic::shoot`).
     pub fn advance_block(&mut self, dynamics: &mut dyn Dynamics, t: f64, dt: f64, block: &mut Block) -> Result<(), IntegratorError> {
         assert!(self.started, "advance before start");
         assert!(dt > 0.0 && dt.is_finite(), "the step must be positive and finite, got {dt}");

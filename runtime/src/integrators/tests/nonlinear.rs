@@ -67,7 +67,8 @@ fn error_at_end(integrator: &mut dyn Integrator, steps: usize) -> (f64, usize) {
 /// order or converge to another solution), and each step takes Newton iterations.
 #[test]
 fn implicit_methods_stay_second_order_on_a_nonlinear_problem() {
-    let makers: Vec<(&str, Box<dyn Fn() -> Box<dyn Integrator>>)> = vec![
+    type Maker = Box<dyn Fn() -> Box<dyn Integrator>>;
+    let makers: Vec<(&str, Maker)> = vec![
         ("newmark", Box::new(|| Box::new(Newmark::average_acceleration(2)))),
         ("generalized-α 0.5", Box::new(|| Box::new(GeneralizedAlpha::new(2, 0.5)))),
     ];
