@@ -5,7 +5,7 @@ use std::f64::consts::TAU;
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::assembly::{Assembled, Model, ModelOptions, SparseAssembled, SparseLayout, Terms};
+use crate::assembly::{Assembled, Model, ModelOptions, SparseAssembled, SparseLayout, Tangent, Terms};
 use crate::constraints::{Constraints, Reduction, REPIVOT_RATIO};
 use crate::integrators::{ConditionNumbers, Dynamics, Integrator, IntegratorError, LinearSystem, State, StepStats};
 use crate::kinematics::{
@@ -175,6 +175,9 @@ pub struct System {
     pub repivots: usize,
     /// The sparse layout when the implicit integrators are to assemble and factor sparse.
     sparse: Option<SparseLayout>,
+    /// For the nonlinear strain effects with eliminated constraints: g and ∂g/∂x over the
+    /// full DOFs, and x = T x_r (allocated at the first call).
+    internal: Option<(DVector<f64>, DMatrix<f64>, DVector<f64>)>,
 }
 
 /// From this many unknowns on, a model without eliminated constraints is assembled and
@@ -201,6 +204,9 @@ impl System {
             lumped_masses: fx.lumped_masses,
             frame_rate_terms: fx.frame_rate_terms,
             geometric_stiffness: fx.geometric_stiffness,
+            axial_force_stiffness: fx.axial_force_stiffness,
+            foreshortening: fx.foreshortening,
+            quartic_strain: fx.quartic_strain,
             gravity: fx.gravity.map(|[x, y]| [x.0, y.0]),
             rayleigh,
         };
@@ -228,6 +234,7 @@ impl System {
             None
         };
         Ok(System {
+            internal: None,
             sparse,
             assembled: Assembled::new(n),
             tmp: DMatrix::zeros(n, nr),
@@ -338,6 +345,50 @@ impl Dynamics for System {
 
     fn sparsity(&self) -> Option<std::sync::Arc<crate::integrators::sparse::Pattern>> {
         self.sparse.as_ref().map(|l| l.pattern.clone())
+    }
+
+    fn is_nonlinear(&self) -> bool {
+        self.model.is_nonlinear(&self.terms)
+    }
+
+    /// g(x) of the nonlinear strain effects ([`Model::internal_force`]); with eliminated
+    /// constraints, g_r = Tᵀ g(T x_r) and ∂g_r/∂x_r = Tᵀ (∂g/∂x) T (g depends on x alone, so
+    /// the moving [T] adds no rate terms).
+    fn internal_force(&mut self, t: f64, x: &DVector<f64>, force: &mut DVector<f64>, tangent: Option<&mut LinearSystem>) -> Result<(), IntegratorError> {
+        let model_err = |message: String| IntegratorError::Model { time: t, message };
+        let states = self.model.mechanism.solve(self.drive.crank(t)).map_err(|e| model_err(e.to_string()))?;
+        match (&self.reduction, tangent) {
+            (None, None) => self.model.internal_force(&states, &self.terms, x.as_slice(), force, Tangent::None),
+            (None, Some(LinearSystem { sparse: Some(sp), .. })) => {
+                let layout = self.sparse.as_ref().ok_or_else(|| model_err("a sparse system given to a dense model".into()))?;
+                let values = &mut sp.stiffness.values;
+                self.model
+                    .internal_force(&states, &self.terms, x.as_slice(), force, Tangent::Sparse { layout, values });
+            }
+            (None, Some(ls)) => self
+                .model
+                .internal_force(&states, &self.terms, x.as_slice(), force, Tangent::Dense(&mut ls.stiffness)),
+            (Some(red), tangent) => {
+                let n = self.model.dofs;
+                let (g, k, xf) = self
+                    .internal
+                    .get_or_insert_with(|| (DVector::zeros(n), DMatrix::zeros(n, n), DVector::zeros(n)));
+                xf.gemv(1.0, &red.t, x, 0.0);
+                let with_tangent = tangent.is_some();
+                k.fill(0.0);
+                let target = if with_tangent { Tangent::Dense(k) } else { Tangent::None };
+                self.model.internal_force(&states, &self.terms, xf.as_slice(), g, target);
+                force.gemv_tr(1.0, &red.t, g, 0.0);
+                if let Some(ls) = tangent {
+                    if ls.sparse.is_some() {
+                        return Err(model_err("a sparse system given to a model with eliminated constraints".into()));
+                    }
+                    self.tmp.gemm(1.0, k, &red.t, 0.0);
+                    ls.stiffness.gemm_tr(1.0, &red.t, &self.tmp, 1.0);
+                }
+            }
+        }
+        Ok(())
     }
 
     fn evaluate(&mut self, t: f64, sys: &mut LinearSystem) -> Result<(), IntegratorError> {
@@ -821,6 +872,94 @@ pub fn integrator_name(spec: &crate::scene::IntegratorSpec) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The nonlinear strain effects are refused by field and value where they cannot work:
+    /// the elastic axial force with the axial DOFs condensed out, and shooting's linear
+    /// steady state.
+    #[test]
+    fn nonlinear_effects_are_refused_by_name_where_they_cannot_work() {
+        let base = include_str!("../scenes/hossne-fourbar.toml");
+        let rigid_axial = base
+            .replacen("axial = \"flexible\"", "axial = \"rigid\"", 1)
+            .replacen("[effects]", "[effects]\naxial_force_stiffness = true", 1);
+        assert_ne!(rigid_axial, base);
+        let e = Scene::parse(&rigid_axial, "a.toml")
+            .and_then(|s| s.validate("a.toml").map(|_| s))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("effects.axial_force_stiffness") && e.contains("model.axial"), "{e}");
+        let shooting = base
+            .replacen("[effects]", "[effects]\nquartic_strain = true", 1)
+            .replacen("[run]", "[run]\nsteady_state = \"shooting\"", 1);
+        let e = Scene::parse(&shooting, "b.toml")
+            .and_then(|s| s.validate("b.toml").map(|_| s))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("run.steady_state") && e.contains("effects.quartic_strain"), "{e}");
+        // Per link too; and without shooting asked for, the steady state is integrated.
+        let per_link = base.replacen("[links.input]", "[links.output]\nforeshortening = true\n\n[links.input]", 1);
+        let scene = Scene::parse(&per_link, "c.toml").unwrap();
+        scene.validate("c.toml").unwrap();
+        assert!(scene.has_nonlinear_effects());
+        assert_eq!(crate::periodic::resolve(&scene, 6), crate::scene::SteadyStateMethod::Integrate);
+        let sys = System::new(&scene).unwrap();
+        assert!(sys.is_nonlinear());
+        assert!(!System::new(&Scene::parse(base, "d.toml").unwrap()).unwrap().is_nonlinear());
+    }
+
+    /// The internal force of the nonlinear strain effects through the whole model — rotation
+    /// to global axes, scatter, the constraint elimination (the bundled scene, dense) and the
+    /// sparse layout (the flexible-crank scene, 8 elements a link) — has the tangent of its own central differences.
+    /// g is a polynomial of degree 3 in x, so the central difference has an O(δ²) error only
+    /// (δ = 1e-4 of the state's size: 1e-8 relative), and the tolerance 1e-6 of the largest
+    /// tangent entry leaves room for it and for rounding (1e-16/δ² · ‖g‖ ≈ 1e-8).
+    #[test]
+    fn the_nonlinear_tangent_is_the_derivative_of_the_internal_force() {
+        let scenes = [
+            (include_str!("../scenes/hossne-fourbar.toml"), 1, false),
+            (include_str!("../scenes/hossne-fourbar-flexible-crank.toml"), 8, true),
+        ];
+        for (text, elements, sparse) in scenes {
+            let text = text.replacen("elements_per_link = 1", &format!("elements_per_link = {elements}"), 1).replacen(
+                "[effects]",
+                "[effects]\naxial_force_stiffness = true\nforeshortening = true\nquartic_strain = true",
+                1,
+            );
+            let scene = Scene::parse(&text, "nonlinear").unwrap();
+            let mut sys = System::new(&scene).unwrap();
+            assert!(sys.is_nonlinear());
+            assert_eq!(sys.is_sparse(), sparse, "{elements} elements");
+            let n = sys.dofs();
+            let t = 0.013;
+            let mut ls = LinearSystem::for_dynamics(&sys);
+            sys.evaluate(t, &mut ls).unwrap();
+            // A state of the size of the 373 rpm response: w ~ 1 % of a link, slopes ~ 0.05.
+            let x = DVector::from_fn(n, |i, _| 3e-3 * ((i as f64 * 1.7).sin() + 0.3));
+            let mut g = DVector::zeros(n);
+            let mut tangent = LinearSystem::for_dynamics(&sys);
+            sys.internal_force(t, &x, &mut g, Some(&mut tangent)).unwrap();
+            assert!(g.amax() > 0.0);
+            let dense = |ls: &LinearSystem| match &ls.sparse {
+                None => ls.stiffness.clone(),
+                Some(sp) => sp.stiffness.to_dense(),
+            };
+            let k = dense(&tangent);
+            let delta = 1e-4 * x.amax();
+            let mut worst: f64 = 0.0;
+            for j in 0..n {
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[j] += delta;
+                xm[j] -= delta;
+                let (mut gp, mut gm) = (DVector::zeros(n), DVector::zeros(n));
+                sys.internal_force(t, &xp, &mut gp, None).unwrap();
+                sys.internal_force(t, &xm, &mut gm, None).unwrap();
+                for i in 0..n {
+                    worst = worst.max((k[(i, j)] - (gp[i] - gm[i]) / (2.0 * delta)).abs());
+                }
+            }
+            assert!(worst <= 1e-6 * k.amax(), "{elements} elements: worst {worst:e} of {:e}", k.amax());
+        }
+    }
 
     /// Found by the long run of issue 7: the run summed its steps into the time, and the
     /// rounding of that sum shifted the crank angle by about 3e-10 rad a revolution, so that
