@@ -143,6 +143,22 @@ impl Constraints {
     }
 }
 
+/// Why the constraint elimination cannot be made or kept.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ReductionError {
+    /// A row is a combination of the others: no choice of dependent DOFs solves them.
+    #[error("the constraints are dependent (a link is constrained twice)")]
+    Dependent,
+    /// G_D, the columns of the dependent DOFs, is singular at this configuration (or its
+    /// factorisation failed): `rcond` is its reciprocal condition number, 0 when unknown.
+    #[error("the constraints are singular here (reciprocal condition {rcond:.3e})")]
+    Singular { rcond: f64 },
+    /// G_D is still regular but its reciprocal condition fell below the caller's fraction of
+    /// its value when the dependent DOFs were chosen: time to choose anew.
+    #[error("reciprocal condition of G_D {now:.3e}, was {initial:.3e} when chosen")]
+    IllConditioned { now: f64, initial: f64 },
+}
+
 /// The elimination S = [T] S_r for a fixed choice of dependent DOFs.
 #[derive(Clone, Debug)]
 pub struct Reduction {
@@ -191,7 +207,7 @@ pub const REPIVOT_RATIO: f64 = 0.1;
 
 impl Reduction {
     /// Chooses dependent DOFs by complete pivoting on G at this configuration.
-    pub fn new(c: &Constraints, n: usize, states: &[LinkState]) -> Result<Reduction, String> {
+    pub fn new(c: &Constraints, n: usize, states: &[LinkState]) -> Result<Reduction, ReductionError> {
         let m = c.len();
         let mut g = DMatrix::zeros(m, n);
         c.matrix(n, states, &mut g);
@@ -214,7 +230,7 @@ impl Reduction {
                 }
             }
             if best.0 <= 1e-12 * scale {
-                return Err("the constraints are dependent (a link is constrained twice)".into());
+                return Err(ReductionError::Dependent);
             }
             let (_, pr, pc) = best;
             rows_left.retain(|&r| r != pr);
@@ -246,10 +262,11 @@ impl Reduction {
         Ok(red)
     }
 
-    /// Recomputes [T] at this configuration; `Err` with a reason when the ratio of the
-    /// smallest to the largest pivot of G_D has fallen below `ratio` times its value when
-    /// the choice was made (the caller then chooses anew).
-    pub fn update_checked(&mut self, c: &Constraints, states: &[LinkState], ratio: f64) -> Result<(), String> {
+    /// Recomputes [T] at this configuration; [`ReductionError::IllConditioned`] when the
+    /// reciprocal condition of G_D has fallen below `ratio` times its value when the choice
+    /// was made (the caller then chooses anew), [`ReductionError::Singular`] when G_D is
+    /// singular.
+    pub fn update_checked(&mut self, c: &Constraints, states: &[LinkState], ratio: f64) -> Result<(), ReductionError> {
         c.rates(states, &mut self.g, &mut self.g1, &mut self.g2);
         let Reduction {
             dependent: dep,
@@ -263,16 +280,19 @@ impl Reduction {
         for (k, &d) in dep.iter().enumerate() {
             w.gd.set_column(k, &g.column(d));
         }
-        w.lu.factor(&w.gd).map_err(|_| "the constraints are singular here".to_string())?;
+        w.lu.factor(&w.gd).map_err(|_| ReductionError::Singular { rcond: 0.0 })?;
         // The reciprocal condition number of G_D, judged against its value when chosen.
         let now = w.lu.rcond();
         if self.initial_ratio == 0.0 {
             if now.is_nan() || now <= 1e-12 {
-                return Err(format!("the constraints are singular here (reciprocal condition {now:.3e})"));
+                return Err(ReductionError::Singular { rcond: now });
             }
             self.initial_ratio = now;
         } else if now.is_nan() || now <= ratio * self.initial_ratio {
-            return Err(format!("reciprocal condition of G_D {now:.3e}, was {:.3e} when chosen", self.initial_ratio));
+            return Err(ReductionError::IllConditioned {
+                now,
+                initial: self.initial_ratio,
+            });
         }
         // G_D X = G_I and its time derivatives: X' = G_D⁻¹(Ġ_I − Ġ_D X),
         // X'' = G_D⁻¹(G̈_I − G̈_D X − 2 Ġ_D X'), column by column in place.
@@ -359,6 +379,38 @@ mod tests {
             assert!((&fd1 - &t_dot).amax() < 1e-6 * scale1, "Ṫ at t = {t}: {:e}", (&fd1 - &t_dot).amax());
             assert!((&fd2 - &t_ddot).amax() < 1e-6 * scale2, "T̈ at t = {t}: {:e}", (&fd2 - &t_ddot).amax());
         }
+    }
+
+    /// The errors are typed: a row given twice is dependent, and a configuration where the
+    /// chosen G_D loses rank is singular (the axial condition of the crank's one element,
+    /// U_A cos θ + V_A sin θ = 0 with V_A dependent, at θ = 0 where its coefficient sin θ
+    /// vanishes).
+    #[test]
+    fn the_elimination_reports_why_it_fails() {
+        let sys = condensed_flexible_crank();
+        let model = &sys.model;
+        let n = model.dofs;
+        let c = Constraints::new(model, true);
+        let states = |deg: f64| model.mechanism.solve(crate::kinematics::CrankState { angle: deg.to_radians(), omega: 1.0, alpha: 0.0 }).unwrap();
+        let twice = Constraints {
+            rows: vec![c.rows[0].clone(), c.rows[0].clone()],
+        };
+        assert_eq!(Reduction::new(&twice, n, &states(30.0)).unwrap_err(), ReductionError::Dependent);
+        // One row: its dependent DOF is the entry of largest |coefficient|; turn the link until
+        // that coefficient vanishes.
+        let one = Constraints { rows: vec![c.rows[0].clone()] };
+        let mut red = Reduction::new(&one, n, &states(30.0)).unwrap();
+        let d = red.dependent[0];
+        let term = one.rows[0].iter().find(|t| t.dof == d).unwrap();
+        let angle = states(30.0)[term.link].angle;
+        let turn = states(40.0)[term.link].angle - angle;
+        assert!((turn - 10f64.to_radians()).abs() < 1e-12, "the row's link is the crank");
+        // coef = b cos θ + c sin θ (a = 0): zero where tan θ = −b/c.
+        let zero = (-term.b).atan2(term.c);
+        let turned = states(30.0 + (zero - angle).to_degrees());
+        let err = red.update_checked(&one, &turned, 0.0).unwrap_err();
+        assert!(matches!(err, ReductionError::Singular { .. }), "{err:?}");
+        assert!(red.update_checked(&one, &states(30.0), 0.0).is_ok(), "regular again away from it");
     }
 
     /// Through a whole revolution the crank axial condition U_A cos θ + V_A sin θ changes

@@ -21,6 +21,9 @@ pub enum RunError {
     Model(String),
     #[error("kinematics: {0}")]
     Kinematics(#[from] crate::kinematics::KinematicsError),
+    /// The constraint elimination failed (dependent or singular constraint rows).
+    #[error("constraint elimination: {0}")]
+    Constraints(#[from] crate::constraints::ReductionError),
     #[error("integration failed at crank angle {crank_deg:.2} deg (revolution {revolution}): {source}")]
     Integration {
         crank_deg: f64,
@@ -198,7 +201,7 @@ impl System {
         let reduction = if constraints.is_empty() {
             None
         } else {
-            Some(Reduction::new(&constraints, n, &states).map_err(RunError::Model)?)
+            Some(Reduction::new(&constraints, n, &states)?)
         };
         let nr = reduction.as_ref().map_or(n, |r| r.independent.len());
         let sparse = if reduction.is_none() && n >= SPARSE_MIN_DOFS {
@@ -273,8 +276,8 @@ impl System {
         if !needs {
             return Ok(None);
         }
-        red.update_checked(&self.constraints, &states, 0.0).map_err(RunError::Model)?;
-        let new = Reduction::new(&self.constraints, self.model.dofs, &states).map_err(RunError::Model)?;
+        red.update_checked(&self.constraints, &states, 0.0)?;
+        let new = Reduction::new(&self.constraints, self.model.dofs, &states)?;
         let change = CoordinateChange {
             t: red.t.clone(),
             t_dot: red.t_dot.clone(),
@@ -340,7 +343,8 @@ impl Dynamics for System {
                 sys.force.copy_from(&a.force);
             }
             Some(red) => {
-                red.update_checked(&self.constraints, &states, REPIVOT_RATIO).map_err(model_err)?;
+                red.update_checked(&self.constraints, &states, REPIVOT_RATIO)
+                    .map_err(|e| model_err(format!("constraint elimination: {e}")))?;
                 // S = T S_r with T moving: Ṡ = T Ṡ_r + Ṫ S_r, S̈ = T S̈_r + 2Ṫ Ṡ_r + T̈ S_r, so
                 // M_r = TᵀMT, C_r = Tᵀ(CT + 2MṪ), K_r = Tᵀ(KT + CṪ + MT̈), f_r = Tᵀf.
                 let t_mat = &red.t;

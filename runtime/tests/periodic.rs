@@ -326,3 +326,53 @@ fn ked_run_reports_the_spectral_radius() {
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--steady-state guess"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The Krylov Floquet analysis (block Arnoldi on the period map's action) finds the
+/// multipliers that matter as the dense eigenproblem of Φ does: the bundled four-bar at 2
+/// elements per link with 0.5 % damping (m = 28 states; with little damping several
+/// multipliers exceed ½) keeps every dense multiplier of modulus ≥ ½ and the dominant one,
+/// each within 1e-8 · max(1, |μ|) — the residual bound asked of the Ritz values is 1e-10 in
+/// energy-scaled units, and the dense QR's own error is about ε‖Φ‖ — and no other.
+#[test]
+fn krylov_multipliers_are_the_dense_ones_that_matter() {
+    use periodic::{FloquetMethod, KrylovOptions, MultiplierSet};
+    let text = include_str!("../scenes/hossne-fourbar.toml")
+        .replace("elements_per_link = 1", "elements_per_link = 2")
+        .replace("damping_ratio = 0.02", "damping_ratio = 0.005");
+    let scene = Scene::parse(&text, "test").unwrap();
+    let mut sys = System::new(&scene).unwrap();
+    let m = 2 * sys.dofs();
+    let (dense, _) = periodic::floquet_with(&scene, &mut sys, FloquetMethod::Dense).unwrap();
+    assert_eq!(dense.computed, MultiplierSet::All);
+    assert_eq!(dense.multipliers.len(), m);
+    let opts = KrylovOptions {
+        max_dimension: m,
+        ..KrylovOptions::for_states(m)
+    };
+    let (krylov, _) = periodic::floquet_with(&scene, &mut sys, FloquetMethod::Krylov(opts)).unwrap();
+    let MultiplierSet::Largest { dimension, revolutions, .. } = krylov.computed else {
+        panic!("the Krylov analysis fell back to the dense one")
+    };
+    let mut want: Vec<_> = dense.multipliers.iter().copied().filter(|z| z.norm() >= 0.5).collect();
+    if want.is_empty() {
+        want.push(dense.multipliers.iter().copied().max_by(|a, b| a.norm().total_cmp(&b.norm())).unwrap());
+    }
+    println!(
+        "dense: {} multipliers, rho {:.12}; Krylov: {} (dimension {dimension}, {revolutions} periods), rho {:.12}; wanted {}",
+        m,
+        dense.spectral_radius,
+        krylov.multipliers.len(),
+        krylov.spectral_radius,
+        want.len()
+    );
+    assert!(want.len() >= 2, "the test needs multipliers of modulus >= 1/2: {want:?}");
+    assert_eq!(krylov.multipliers.len(), want.len(), "{:?} against {want:?}", krylov.multipliers);
+    for w in &want {
+        let d = krylov.multipliers.iter().map(|k| (k - w).norm()).fold(f64::INFINITY, f64::min);
+        assert!(d <= 1e-8 * w.norm().max(1.0), "dense multiplier {w}: nearest Krylov one {d:e} away");
+    }
+    assert!((krylov.spectral_radius - dense.spectral_radius).abs() <= 1e-8 * dense.spectral_radius.max(1.0));
+    assert_eq!(krylov.unstable, dense.unstable);
+    let (kd, dd) = (krylov.dominant.unwrap(), dense.dominant.unwrap());
+    assert_eq!((kd.link, kd.natural_mode), (dd.link, dd.natural_mode), "the dominant mode");
+}

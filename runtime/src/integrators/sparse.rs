@@ -187,6 +187,8 @@ pub struct SparseLu {
     last: Vec<f64>,
     scale: DVector<f64>,
     mem: MemBuffer,
+    /// Scratch of the multi-column solve, for at most this many columns.
+    block_mem: Option<(usize, MemBuffer)>,
     valid: bool,
     norm1: f64,
     norm1_equilibrated: f64,
@@ -229,6 +231,7 @@ impl SparseLu {
             last: vec![0.0; pattern.nnz()],
             scale: DVector::from_element(n, 1.0),
             mem: MemBuffer::new(req),
+            block_mem: None,
             valid: false,
             norm1: 0.0,
             norm1_equilibrated: 0.0,
@@ -337,15 +340,36 @@ impl SparseLu {
         b.iter_mut().zip(self.scale.iter()).for_each(|(x, d)| *x *= d);
     }
 
-    /// Every column of `b` ← A⁻¹ times it.
+    /// Every column of `b` ← A⁻¹ times it, all columns in one pass of the triangular solves
+    /// (faer's multi-right-hand-side solve: each factor entry is read once for all columns,
+    /// where column by column reads the factors once per column; the monodromy's block of 2n
+    /// columns is where it pays). The sums are those of a single solve in another order, so a
+    /// column agrees with [`solve_in_place`](Self::solve_in_place) to round-off, not bitwise.
+    ///
+    /// # Panics
+    /// Without a valid factorisation, or for `b` with another number of rows.
     pub fn solve_columns_in_place(&mut self, b: &mut DMatrix<f64>) {
-        let n = self.pattern.n;
-        if n == 0 {
+        let (n, k) = (self.pattern.n, b.ncols());
+        if n == 0 || k == 0 {
             return;
         }
-        for col in b.as_mut_slice().chunks_exact_mut(n) {
-            self.solve_in_place(col);
+        assert!(self.valid, "solve with no valid sparse LU factorisation");
+        assert_eq!(b.nrows(), n, "right-hand sides of the wrong length");
+        let scale = |b: &mut DMatrix<f64>, d: &DVector<f64>| {
+            for col in b.as_mut_slice().chunks_exact_mut(n) {
+                col.iter_mut().zip(d.iter()).for_each(|(x, d)| *x *= d);
+            }
+        };
+        scale(b, &self.scale);
+        if self.block_mem.as_ref().is_none_or(|(columns, _)| *columns < k) {
+            let req = self.pattern.symbolic.solve_in_place_scratch::<f64>(k, Par::Seq);
+            self.block_mem = Some((k, MemBuffer::new(req)));
         }
+        let (_, mem) = self.block_mem.as_mut().expect("allocated above");
+        let lu = faer::sparse::linalg::lu::LuRef::new_unchecked(&self.pattern.symbolic, &self.numeric);
+        let rhs = MatMut::from_column_major_slice_mut(b.as_mut_slice(), n, k);
+        lu.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(mem));
+        scale(b, &self.scale);
     }
 
     /// Estimated reciprocal 1-norm condition number of A (`given`) or of D A D, by the
@@ -409,6 +433,16 @@ mod tests {
         lu.solve_in_place(x.as_mut_slice());
         let err = (&x - &expected).amax() / expected.amax();
         assert!(err < 1e-12, "sparse against dense solve: {err:e}");
+        // Many right-hand sides in one pass: each column as its own solve, to round-off.
+        let many = DMatrix::from_fn(n, 7, |i, j| ((i * (j + 1)) as f64 * 0.23).cos());
+        let mut together = many.clone();
+        lu.solve_columns_in_place(&mut together);
+        for j in 0..many.ncols() {
+            let mut one = many.column(j).clone_owned();
+            lu.solve_in_place(one.as_mut_slice());
+            let err = (&one - together.column(j)).amax() / one.amax();
+            assert!(err < 1e-13, "column {j} of the block solve: {err:e}");
+        }
         let mut y = vec![0.0; n];
         a.gemv(&mut y, 1.0, x.as_slice(), 0.0);
         let dy = DVector::from_vec(y) - &dense * &x;
