@@ -382,9 +382,7 @@ mod tests {
     }
 
     /// The errors are typed: a row given twice is dependent, and a configuration where the
-    /// chosen G_D loses rank is singular (the axial condition of the crank's one element,
-    /// U_A cos θ + V_A sin θ = 0 with V_A dependent, at θ = 0 where its coefficient sin θ
-    /// vanishes).
+    /// chosen G_D loses rank is singular.
     #[test]
     fn the_elimination_reports_why_it_fails() {
         let sys = condensed_flexible_crank();
@@ -396,21 +394,23 @@ mod tests {
             rows: vec![c.rows[0].clone(), c.rows[0].clone()],
         };
         assert_eq!(Reduction::new(&twice, n, &states(30.0)).unwrap_err(), ReductionError::Dependent);
-        // One row: its dependent DOF is the entry of largest |coefficient|; turn the link until
-        // that coefficient vanishes.
-        let one = Constraints { rows: vec![c.rows[0].clone()] };
-        let mut red = Reduction::new(&one, n, &states(30.0)).unwrap();
-        let d = red.dependent[0];
-        let term = one.rows[0].iter().find(|t| t.dof == d).unwrap();
-        let angle = states(30.0)[term.link].angle;
-        let turn = states(40.0)[term.link].angle - angle;
-        assert!((turn - 10f64.to_radians()).abs() < 1e-12, "the row's link is the crank");
-        // coef = b cos θ + c sin θ (a = 0): zero where tan θ = −b/c.
-        let zero = (-term.b).atan2(term.c);
-        let turned = states(30.0 + (zero - angle).to_degrees());
-        let err = red.update_checked(&one, &turned, 0.0).unwrap_err();
-        assert!(matches!(err, ReductionError::Singular { .. }), "{err:?}");
-        assert!(red.update_checked(&one, &states(30.0), 0.0).is_ok(), "regular again away from it");
+        // A one-term row sin θ − sin θ₃₀ on the crank's first DOF: regular at 40°, exactly
+        // zero (G_D singular) at 30°.
+        let link = c.rows[0][0].link;
+        let s30 = states(30.0)[link].angle.sin();
+        let one = Constraints {
+            rows: vec![vec![Term {
+                dof: 0,
+                link,
+                a: -s30,
+                b: 0.0,
+                c: 1.0,
+            }]],
+        };
+        let mut red = Reduction::new(&one, n, &states(40.0)).unwrap();
+        let err = red.update_checked(&one, &states(30.0), 0.0).unwrap_err();
+        assert_eq!(err, ReductionError::Singular { rcond: 0.0 });
+        assert!(red.update_checked(&one, &states(40.0), 0.0).is_ok(), "regular again away from it");
     }
 
     /// Through a whole revolution the crank axial condition U_A cos θ + V_A sin θ changes
