@@ -581,7 +581,7 @@ fn describe_mode(sys: &mut System, mu: Complex<f64>, z: &DVector<Complex<f64>>) 
 /// The Floquet analysis of a scene's own model at its own speed: the period map of its
 /// integrator (Newmark's average acceleration at the scene's step for the Runge–Kutta pair).
 pub fn floquet_of_scene(scene: &Scene, sys: &mut System) -> Result<(Floquet, &'static str), PeriodicError> {
-    floquet_with(scene, sys, FloquetMethod::Auto)
+    floquet_with(scene, sys, FloquetMethod::Dense)
 }
 
 /// [`floquet_of_scene`] by the given method.
@@ -595,11 +595,9 @@ pub fn floquet_with(scene: &Scene, sys: &mut System, method: FloquetMethod) -> R
     sys.drive = AnyDrive::ConstantSpeed(drive.steady());
     let (period, steps) = period_and_steps(scene, sys);
     let analysed = sys.rechoose(0.0, true).map_err(PeriodicError::from).and_then(|_| {
-        let m = if carries_acceleration(params) { 3 } else { 2 } * sys.dofs();
         let krylov = match method {
             FloquetMethod::Dense => None,
             FloquetMethod::Krylov(opts) => Some(opts),
-            FloquetMethod::Auto => (m >= KRYLOV_MIN_STATES).then(|| KrylovOptions::for_states(m)),
         };
         if let Some(opts) = krylov {
             let scale = energy_scaling(sys, params, period / steps as f64)?;
@@ -619,9 +617,11 @@ pub enum FloquetMethod {
     /// All of them, from the dense monodromy matrix (m columns propagated a period).
     Dense,
     /// The largest, by [`krylov_floquet`] (the dense path when it does not converge).
+    /// Not the default: measured with `benches/monodromy.rs` on the bundled four-bar it is
+    /// 2.1–2.5× faster at 8 and 16 elements per link but only 1.5× at 32, and it falls back
+    /// (at twice the cost) on the 32-element fine-mesh scene: Newmark keeps the highest
+    /// modes of a fine mesh ringing (|μ| 0.5–0.9), so many multipliers are wanted.
     Krylov(KrylovOptions),
-    /// Krylov from [`KRYLOV_MIN_STATES`] state entries on, dense below.
-    Auto,
 }
 
 /// The multipliers of largest modulus found by [`krylov_floquet`], with their eigenvectors.
@@ -652,12 +652,12 @@ pub struct KrylovOptions {
 }
 
 impl KrylovOptions {
-    /// The defaults for a state of m entries: blocks of m/8 columns, from 4 to
-    /// [`KRYLOV_BLOCK`], every |μ| ≥ ½, residual 1e-10, at most m/2 vectors (beyond that the
-    /// dense map of m columns costs about as much as the propagations left).
+    /// The defaults for a state of m entries: blocks of [`KRYLOV_BLOCK`] columns, every
+    /// |μ| ≥ ½, residual 1e-10, at most m/2 vectors (beyond that the dense map of m columns
+    /// costs about as much as the propagations left).
     pub fn for_states(m: usize) -> KrylovOptions {
         KrylovOptions {
-            block: (m / 8).clamp(4, KRYLOV_BLOCK),
+            block: KRYLOV_BLOCK,
             at_least: 0.5,
             tolerance: 1e-10,
             max_dimension: m / 2,
@@ -665,14 +665,12 @@ impl KrylovOptions {
     }
 }
 
-/// The most columns a period of the Krylov analysis propagates together: a period costs one
-/// evaluation and factorisation a step for the block plus the solves of its columns, so
-/// large blocks save periods; each block also costs a Ritz eigenproblem of the space so far.
-pub const KRYLOV_BLOCK: usize = 32;
-
-/// From this many state entries on, the Floquet analysis of `ked run` is by Krylov
-/// ([`krylov_floquet`]); below, the dense map costs little.
-pub const KRYLOV_MIN_STATES: usize = 64;
+/// Columns a period of the Krylov analysis propagates together: a period costs one
+/// evaluation and factorisation a step for the block plus the solves of its columns, and
+/// each block a Ritz eigenproblem of the space so far. Measured (`benches/monodromy.rs`):
+/// blocks of 8 converged at 8, 16 and 32 elements per link in 18, 40 and 144 vectors;
+/// blocks of 32 needed 81 and 224 at 16 and 32 and did not converge at 8.
+pub const KRYLOV_BLOCK: usize = 8;
 
 /// The Floquet multipliers of largest modulus by block Arnoldi on the action of Φ: blocks
 /// of `opts.block` states propagated over a period by the integrator ([`period_action`]),

@@ -376,3 +376,48 @@ fn krylov_multipliers_are_the_dense_ones_that_matter() {
     let (kd, dd) = (krylov.dominant.unwrap(), dense.dominant.unwrap());
     assert_eq!((kd.link, kd.natural_mode), (dd.link, dd.natural_mode), "the dominant mode");
 }
+
+/// Why `ked run` reported a Floquet spectral radius of 20.65 on the bundled four-bar at 32
+/// elements per link (and 234 on the fine-mesh scene): the monodromy matrix of a fine mesh
+/// mixes w, w′, w″ and their rates, its entries spanning 26 orders (5e-17 to 7e9 there), and
+/// the QR algorithm's error ε‖Φ‖ then swamps the multipliers; balancing (`periodic::balance`,
+/// an exact similarity by powers of two) restores them — there 0.876 and 1.383, which the
+/// power iteration on Φ and the integrator's own homogeneous response over 40 revolutions
+/// (1.375 a revolution on the fine mesh, whose Newmark step of 1.6° is really unstable)
+/// confirm (`benches/monodromy.rs`). Here the same grading, made by a similarity D⁻¹ΦD with
+/// D from 1e-13 to 1e13 on the 2-element model (m = 28, so the test is quick), leaves the
+/// multipliers of the balanced matrix within 1e-9 of those of Φ (with |μ| ≥ 1e-3, where
+/// absolute errors near ε‖Φ̂‖ of the balanced matrix do not matter).
+#[test]
+fn balanced_multipliers_do_not_depend_on_the_scaling_of_the_state() {
+    use nalgebra::DMatrix;
+    let text = include_str!("../scenes/hossne-fourbar.toml")
+        .replace("elements_per_link = 1", "elements_per_link = 2")
+        .replace("damping_ratio = 0.02", "damping_ratio = 0.005");
+    let scene = Scene::parse(&text, "test").unwrap();
+    let mut sys = System::new(&scene).unwrap();
+    let steps = (360.0 / scene.integrator.step_deg).round() as usize;
+    let map = periodic::period_map(&mut sys, AlphaParameters::average_acceleration(), TAU / scene.drive.speed.0, steps, None).unwrap();
+    let m = map.phi.nrows();
+    let d: Vec<f64> = (0..m).map(|i| 10f64.powf(-13.0 + 26.0 * ((i * 7) % m) as f64 / (m - 1) as f64)).collect();
+    let graded = DMatrix::from_fn(m, m, |i, j| map.phi[(i, j)] * d[j] / d[i]);
+    let sorted = |a: &DMatrix<f64>| {
+        let mut v: Vec<_> = a.complex_eigenvalues().iter().copied().filter(|z| z.norm() >= 1e-3).collect();
+        v.sort_by(|a, b| b.norm().total_cmp(&a.norm()).then(a.im.total_cmp(&b.im)));
+        v
+    };
+    let want = sorted(&periodic::balance(&map.phi));
+    let got = sorted(&periodic::balance(&graded));
+    let raw = sorted(&graded);
+    println!(
+        "graded Phi: rho unbalanced {:.6}, balanced {:.6}, of Phi {:.6}",
+        raw.first().map_or(0.0, |z| z.norm()),
+        got[0].norm(),
+        want[0].norm()
+    );
+    assert!(want.len() >= 4, "{want:?}");
+    assert_eq!(got.len(), want.len(), "{got:?} against {want:?}");
+    for (g, w) in got.iter().zip(&want) {
+        assert!((g - w).norm() <= 1e-9 * w.norm().max(1.0), "{g} against {w}");
+    }
+}
