@@ -46,7 +46,9 @@ fn main() {
     println!("| elements/link | DOFs | dense s | Krylov s | dense/Krylov | rho dense | rho Krylov | Krylov dim | periods |");
     let mut spectra = Vec::new();
     for e in elements {
-        let text = base.replace("elements_per_link = 1\n", &format!("elements_per_link = {e}\n")).replace("elements_per_link = 32\n", &format!("elements_per_link = {e}\n"));
+        let text = base
+            .replace("elements_per_link = 1\n", &format!("elements_per_link = {e}\n"))
+            .replace("elements_per_link = 32\n", &format!("elements_per_link = {e}\n"));
         let scene = Scene::parse(&text, "bench").unwrap();
         let mut sys = System::new(&scene).unwrap();
         let n = sys.dofs();
@@ -110,7 +112,9 @@ fn main() {
         let half = revolutions / 2;
         let run_rate = ((run_log[revolutions] - run_log[half]) / (revolutions - half) as f64).exp();
         println!("{e} el/link: the integrator's homogeneous response over revolutions {half}-{revolutions}: mean growth {run_rate:.4} per revolution (energy-scaled norm)");
-        let (amax, amin) = phi.iter().fold((0.0f64, f64::INFINITY), |(a, b), v| (a.max(v.abs()), if *v != 0.0 { b.min(v.abs()) } else { b }));
+        let (amax, amin) = phi.iter().fold((0.0f64, f64::INFINITY), |(a, b), v| {
+            (a.max(v.abs()), if *v != 0.0 { b.min(v.abs()) } else { b })
+        });
         println!(
             "{e} el/link: |Phi| entries {amin:.1e}..{amax:.1e}; rho(Phi unbalanced) {:.6}, rho(D^-1 Phi D unbalanced) {:.6}, rho(balanced Phi) {:.6}, rho(balanced D^-1 Phi D) {:.6}; power iteration on Phi: mean growth per revolution over revolutions 0-20 / 20-60 / 60-120: {:.4} {:.4} {:.4}",
             phi.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max),

@@ -389,7 +389,16 @@ mod tests {
         let model = &sys.model;
         let n = model.dofs;
         let c = Constraints::new(model, true);
-        let states = |deg: f64| model.mechanism.solve(crate::kinematics::CrankState { angle: deg.to_radians(), omega: 1.0, alpha: 0.0 }).unwrap();
+        let states = |deg: f64| {
+            model
+                .mechanism
+                .solve(crate::kinematics::CrankState {
+                    angle: deg.to_radians(),
+                    omega: 1.0,
+                    alpha: 0.0,
+                })
+                .unwrap()
+        };
         let twice = Constraints {
             rows: vec![c.rows[0].clone(), c.rows[0].clone()],
         };

@@ -242,7 +242,13 @@ pub fn period_map<M: PeriodicModel>(
 /// Φ times the columns of `columns` (states at t = 0, m × k): their homogeneous responses
 /// after one period, for the price of one period of k columns instead of m (what the Krylov
 /// analysis of [`krylov_floquet`] asks of the model).
-pub fn period_action<M: PeriodicModel>(model: &mut M, params: AlphaParameters, period: f64, steps: usize, columns: &DMatrix<f64>) -> Result<DMatrix<f64>, PeriodicError> {
+pub fn period_action<M: PeriodicModel>(
+    model: &mut M,
+    params: AlphaParameters,
+    period: f64,
+    steps: usize,
+    columns: &DMatrix<f64>,
+) -> Result<DMatrix<f64>, PeriodicError> {
     Ok(propagate(model, params, period, steps, None, columns)?.1)
 }
 
@@ -724,7 +730,12 @@ pub fn krylov_floquet<M: PeriodicModel>(
         let mut order: Vec<usize> = (0..p).collect();
         let modulus = |k: usize| values[k].re.hypot(values[k].im);
         order.sort_by(|&a, &b| modulus(b).total_cmp(&modulus(a)));
-        let wanted: Vec<usize> = order.iter().enumerate().filter(|&(r, &k)| r == 0 || modulus(k) >= opts.at_least).map(|(_, &k)| k).collect();
+        let wanted: Vec<usize> = order
+            .iter()
+            .enumerate()
+            .filter(|&(r, &k)| r == 0 || modulus(k) >= opts.at_least)
+            .map(|(_, &k)| k)
+            .collect();
         let u_re = DMatrix::from_fn(p, wanted.len(), |i, j| vectors[(i, wanted[j])].re);
         let u_im = DMatrix::from_fn(p, wanted.len(), |i, j| vectors[(i, wanted[j])].im);
         let (y_re, y_im) = (&basis * &u_re, &basis * &u_im);
@@ -809,7 +820,9 @@ fn orthonormalise(basis: &DMatrix<f64>, x: &mut DMatrix<f64>) {
 pub fn energy_scaling<M: Dynamics>(model: &mut M, params: AlphaParameters, dt: f64) -> Result<DVector<f64>, PeriodicError> {
     let n = model.dofs();
     let mut ls = crate::integrators::LinearSystem::for_dynamics(model);
-    model.evaluate(0.0, &mut ls).map_err(|source| PeriodicError::Integration { crank_deg: 0.0, source })?;
+    model
+        .evaluate(0.0, &mut ls)
+        .map_err(|source| PeriodicError::Integration { crank_deg: 0.0, source })?;
     let diag = |i: usize| match &ls.sparse {
         None => (ls.mass[(i, i)], ls.stiffness[(i, i)]),
         Some(sp) => {
