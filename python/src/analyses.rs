@@ -1,13 +1,14 @@
 //! `ked.run`, `ked.modes` and `ked.effects`: the computations of `ked run`, `ked modes` and
-//! `ked effects` on a validated scene, without their output files. `run` follows the binary's
-//! sequence (stiffness check, the scene's steady-state method, the Floquet report, the run's
-//! warnings) so that its samples are those `strains.csv` is written from. Every computation
+//! `ked effects` on a validated scene, without their output files. `run` is the binary's
+//! [`ked_runtime::steady_state::run`] (scales and stiffness checked, the scene's steady-state
+//! method, the Floquet report, the run's warnings): its samples are those `strains.csv` is
+//! written from, and it refuses what `ked run` refuses, with the same message. Every computation
 //! releases the GIL: a Dask worker's other threads run meanwhile.
 
-use ked_runtime::integrators::Dynamics;
-use ked_runtime::periodic::{self, PeriodicError};
-use ked_runtime::scene::{Scene, SteadyStateMethod};
-use ked_runtime::simulate::{self, RunError, RunResult, System};
+use ked_runtime::periodic::PeriodicError;
+use ked_runtime::scene::Scene;
+use ked_runtime::simulate::{self, RunError, System};
+use ked_runtime::steady_state::SteadyStateError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -37,15 +38,16 @@ impl From<RunError> for Failure {
     }
 }
 
-impl From<PeriodicError> for Failure {
-    fn from(e: PeriodicError) -> Failure {
-        let kind = match &e {
+impl From<SteadyStateError> for Failure {
+    fn from(e: SteadyStateError) -> Failure {
+        let kind = match &e.error {
             PeriodicError::Run(r) => run_kind(r),
             PeriodicError::Integration { .. } => "diverged",
             PeriodicError::NotClosed { .. } => "not_steady",
             PeriodicError::Adaptive | PeriodicError::NotPeriodic => "scene",
             _ => "model",
         };
+        // The message with the inputs likely at fault, as `ked run` reports it.
         Failure { kind, message: e.to_string() }
     }
 }
@@ -72,32 +74,6 @@ impl Failure {
     }
 }
 
-/// The steady state by the scene's method with its Floquet report, as the binary's
-/// `periodic_run`; returns the run and its warnings.
-fn periodic_run(scene: &Scene, sys: &mut System) -> Result<(RunResult, Vec<String>, SteadyStateMethod), Failure> {
-    simulate::check_stiffness(sys, 72)?;
-    let mut integ = simulate::integrator(&scene.integrator, Dynamics::dofs(sys));
-    let method = periodic::resolve(scene, Dynamics::dofs(sys));
-    let rpm = scene.drive.speed.0.abs() * 30.0 / std::f64::consts::PI;
-    let (result, mut warnings) = match method {
-        SteadyStateMethod::Shooting => {
-            let (mut result, report) = periodic::shoot(scene, sys, integ.as_mut(), |_, _| {})?;
-            result.periodic = Some(periodic::summary(method, Some(&report), &report.floquet, "the scene's integrator"));
-            (result, report.warnings)
-        }
-        SteadyStateMethod::Integrate => {
-            let mut result = simulate::run(scene, sys, integ.as_mut(), |_, _| {})?;
-            let (floquet, name) = periodic::floquet_of_scene(scene, sys)?;
-            result.periodic = Some(periodic::summary(method, None, &floquet, name));
-            (result, periodic::floquet_warnings(&floquet, rpm))
-        }
-    };
-    let mut all = ked_runtime::checks::pre_run_warnings(scene);
-    all.extend(ked_runtime::checks::run_warnings(scene, sys, &result));
-    all.append(&mut warnings);
-    Ok((result, all, method))
-}
-
 /// What `ked.run` returns to the Python half: the samples of the steady revolution in crank
 /// order (as `strains.csv` lists them) and `summary.json`.
 #[allow(clippy::type_complexity)]
@@ -118,18 +94,20 @@ struct RunOut {
 }
 
 fn run_scene(scene: &Scene, file: &str) -> Result<RunOut, Failure> {
-    let started = std::time::Instant::now();
-    let mut sys = System::new(scene)?;
-    let (result, warnings, _) = periodic_run(scene, &mut sys)?;
+    // The warnings before the run (the scene's, the scales') first, as `ked run` prints them.
+    let mut warnings = Vec::new();
+    let run = ked_runtime::steady_state::run(scene, &mut |w| warnings.push(w.to_string()), &mut |_, _| {})?;
+    let (sys, result) = (&run.system, &run.result);
     let integrator = simulate::integrator_name(&scene.integrator);
     let info = ked_runtime::outputs::RunInfo {
         scene_file: file,
         scene,
-        wall_seconds: started.elapsed().as_secs_f64(),
+        wall_seconds: run.wall_seconds,
         integrator: &integrator,
-        warnings: warnings.clone(),
+        warnings: run.warnings.clone(),
     };
-    let summary = ked_runtime::outputs::summary_json(&sys, &result, &info).to_string();
+    let summary = ked_runtime::outputs::summary_json(sys, result, &info).to_string();
+    warnings.extend(run.warnings.iter().cloned());
     let mut samples: Vec<&simulate::Sample> = result.samples.iter().collect();
     samples.sort_by(|a, b| a.crank_deg.total_cmp(&b.crank_deg));
     Ok(RunOut {

@@ -158,6 +158,25 @@ def test_a_run_without_a_steady_state_raises_run_error(fourbar_path):
     assert e.value.file == str(fourbar_path)
 
 
+def test_run_refuses_what_the_cli_refuses_with_its_message(ked_cli, fourbar_path, tmp_path):
+    # A modulus 1e14 times steel's: no elastic mode is resolved by the step, a bar wave speed
+    # beyond any solid's; `ked run` refuses it before the run (exit 3, model).
+    text = fourbar_path.read_text()
+    old = 'youngs_modulus = "10.3e6 psi"'
+    assert old in text
+    bad = tmp_path / "stiff.toml"
+    bad.write_text(text.replace(old, 'youngs_modulus = "1e25 Pa"', 1))
+    scene = ked.Scene.load(bad)
+    with pytest.raises(ked.RunError) as e:
+        ked.run(scene)
+    out = cli(ked_cli, "run", str(bad), "--out", str(tmp_path / "out"), "--quiet")
+    assert out.returncode == 3, out.stderr
+    errors = [line for line in out.stderr.splitlines() if not line.startswith("ked: warning: ")]
+    assert "\n".join(errors) == f"ked: error: {e.value}"
+    assert e.value.kind == "model" and "youngs_modulus" in str(e.value)
+    assert not (tmp_path / "out" / "strains.csv").exists()
+
+
 def test_modes_equal_the_clis_modes_csv(ked_cli, fourbar_path, tmp_path):
     out = cli(ked_cli, "modes", str(fourbar_path), "--out", str(tmp_path / "m"), "--step-deg", "10", "--count", "3")
     assert out.returncode == 0, out.stderr

@@ -36,6 +36,7 @@ pub mod rigid_fe;
 pub mod scene;
 pub mod simulate;
 pub mod spin;
+pub mod steady_state;
 pub mod study;
 pub mod synthesis;
 pub mod thesis_errata;

@@ -34,6 +34,7 @@ const LAYERS: &[(&str, &[&str])] = &[
             "modes",
             "periodic",
             "conditioning",
+            "steady_state",
             "effects",
             "study",
             "transient",

@@ -197,11 +197,13 @@ class EffectsResult:
 
 
 def run(scene: Scene) -> RunResult:
-    """Runs a scene to its periodic steady state, as ``ked run`` does (its stiffness check, its
-    steady-state method, its warnings), and returns the steady revolution.
+    """Runs a scene to its periodic steady state by the same library function as ``ked run``
+    (its scale and stiffness checks, its steady-state method, its warnings), and returns the
+    steady revolution.
 
     Raises :class:`ked.RunError` (``kind`` ``"not_steady"``, ``"diverged"``, ``"model"``) when
-    there is no result. The GIL is released while it runs."""
+    there is no result, or when ``ked run`` refuses the scene before the run (a scale out of
+    range: exit 3), with the CLI's message. The GIL is released while it runs."""
     scene = _scene(scene)
     return RunResult(scene, _ked.run(scene._text, scene.file))
 

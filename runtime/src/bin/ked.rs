@@ -1038,7 +1038,6 @@ fn run_scene(
         }
     }
     use ked_runtime::scene::Scene;
-    use ked_runtime::simulate::{check_stiffness, System};
     let mut text = ked_runtime::scene::read_text(path)?;
     // Command-line overrides go through the same validation as the file.
     let file = path.display().to_string();
@@ -1062,16 +1061,7 @@ fn run_scene(
     text = toml::to_string(&scene).map_err(input)?;
     let scene = Scene::parse(&text, &format!("{file} (with command-line overrides)"))?;
     ked_runtime::output_dir::check(out, &[path])?;
-    for w in ked_runtime::checks::pre_run_warnings(&scene) {
-        eprintln!("ked: warning: {w}");
-    }
     let started = std::time::Instant::now();
-    let mut sys = System::new(&scene).map_err(|e| Failure::from(e).in_file(&file))?;
-    for w in ked_runtime::conditioning::check(&scene, &sys).map_err(|e| Failure::from(e).in_file(&file))? {
-        eprintln!("ked: warning: {w}");
-    }
-    check_stiffness(&mut sys, 72).map_err(|e| Failure::from(e).likely_cause(&scene, &sys).in_file(&file))?;
-    let mut integ = ked_runtime::simulate::integrator(&scene.integrator, ked_runtime::integrators::Dynamics::dofs(&sys));
     let mut bar: Option<indicatif::ProgressBar> = None;
     let max = scene.run.max_revolutions as u64;
     let mut progress = |rev: usize, change: f64| {
@@ -1088,15 +1078,23 @@ fn run_scene(
             b.set_message(format!("change {change:.2e}"));
         }
     };
-    let method = ked_runtime::periodic::resolve(&scene, ked_runtime::integrators::Dynamics::dofs(&sys));
-    let (result, periodic_warnings) =
-        periodic_run(&scene, &mut sys, integ.as_mut(), method, &mut progress).map_err(|e| e.likely_cause(&scene, &sys).in_file(&file))?;
+    let run = ked_runtime::steady_state::run(&scene, &mut |w| eprintln!("ked: warning: {w}"), &mut progress);
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let wall = started.elapsed().as_secs_f64();
-    let mut warnings = ked_runtime::checks::run_warnings(&scene, &sys, &result);
-    warnings.extend(periodic_warnings);
+    let ked_runtime::steady_state::SteadyState {
+        system: sys,
+        result,
+        method,
+        warnings,
+        wall_seconds: wall,
+    } = run.map_err(|e| {
+        let mut f = Failure::from(e.error);
+        if let Some(why) = e.likely_cause {
+            f.message = format!("{}\n  likely at fault: {why}", f.message);
+        }
+        f.in_file(&file)
+    })?;
     let name = ked_runtime::simulate::integrator_name(&scene.integrator);
     let info = ked_runtime::outputs::RunInfo {
         scene_file: &file,
@@ -1129,33 +1127,6 @@ fn run_scene(
         out.display()
     );
     Ok(ExitCode::SUCCESS)
-}
-
-/// The steady state by the scene's method, with the Floquet analysis of its model in
-/// `result.periodic`; returns the warnings it gives.
-fn periodic_run(
-    scene: &ked_runtime::scene::Scene,
-    sys: &mut ked_runtime::simulate::System,
-    integ: &mut dyn ked_runtime::integrators::Integrator,
-    method: ked_runtime::scene::SteadyStateMethod,
-    progress: &mut dyn FnMut(usize, f64),
-) -> Result<(ked_runtime::simulate::RunResult, Vec<String>), Failure> {
-    use ked_runtime::periodic;
-    use ked_runtime::scene::SteadyStateMethod;
-    let rpm = scene.drive.speed.0.abs() * 30.0 / std::f64::consts::PI;
-    match method {
-        SteadyStateMethod::Shooting => {
-            let (mut result, report) = periodic::shoot(scene, sys, integ, progress)?;
-            result.periodic = Some(periodic::summary(method, Some(&report), &report.floquet, "the scene's integrator"));
-            Ok((result, report.warnings))
-        }
-        SteadyStateMethod::Integrate => {
-            let mut result = ked_runtime::simulate::run(scene, sys, integ, progress)?;
-            let (floquet, name) = periodic::floquet_of_scene(scene, sys)?;
-            result.periodic = Some(periodic::summary(method, None, &floquet, name));
-            Ok((result, periodic::floquet_warnings(&floquet, rpm)))
-        }
-    }
 }
 
 /// The library's progress reports drawn as an `indicatif` bar.
