@@ -7,8 +7,8 @@
 //! lines, calls the typed function `ked_<element>_<block>` and prints its whole output with
 //! `%.17g` (which reads back as the same f64). The Fortran subroutines are `bind(c)` under
 //! the C names, so the same driver, linked against the Fortran object instead, tests them.
-//! The C dispatcher `ked_<element>_evaluate` is tested against the Rust `evaluate` the same
-//! way, with unknown blocks and short buffers.
+//! The dispatcher `ked_<element>_evaluate` (C, and its `bind(c)` twin in Fortran) is tested
+//! against the Rust `evaluate` the same way, with unknown blocks and short buffers.
 //!
 //! Tolerance: 1e-14 of the block's largest entry. The three languages compute the same
 //! operations in the same order on the same f64 constants, so they agree to rounding
@@ -62,8 +62,8 @@ fn run(program: &str, args: &[&str], cwd: &Path) {
     assert!(stderr.trim().is_empty(), "`{program} {}` printed diagnostics:\n{stderr}", args.join(" "));
 }
 
-/// The C driver: one `if` per block calling its typed function, and (unless
-/// `KED_NO_EVALUATE`) an `E` line calling the dispatcher with named inputs.
+/// The C driver: one `if` per block calling its typed function, and an `E` line calling the
+/// dispatcher with named inputs.
 fn driver_source() -> String {
     let mut calls = String::new();
     let mut evals = String::new();
@@ -102,7 +102,6 @@ struct inputs {{
     double values[32];
 }};
 
-#ifndef KED_NO_EVALUATE
 static double lookup(const char *symbol, void *context)
 {{
     const struct inputs *in = (const struct inputs *)context;
@@ -114,7 +113,6 @@ static double lookup(const char *symbol, void *context)
     }}
     return 0.0;
 }}
-#endif
 
 int main(void)
 {{
@@ -125,7 +123,6 @@ int main(void)
         size_t size = 0;
         if (n < 0) return 2;
         if (strcmp(el, "E") == 0) {{
-#ifndef KED_NO_EVALUATE
             /* E <element> <out_len> then the block and its named inputs. */
             struct inputs inputs;
             size_t rows = 0, cols = 0, len = (size_t)n;
@@ -140,9 +137,6 @@ int main(void)
             for (i = 0; i < (int)(rows * cols); i++) printf(" %.17g", out[i]);
             printf("\n");
             continue;
-#else
-            return 4;
-#endif
         }}
         if (n > 32) return 2;
         for (i = 0; i < n; i++) {{
@@ -275,21 +269,9 @@ fn run_driver(driver: &Path, input: &str) -> Vec<String> {
     String::from_utf8(out.stdout).unwrap().lines().map(str::to_string).collect()
 }
 
-#[test]
-fn c_kernels_compile_warning_free_and_agree_with_rust() {
-    let dir = scratch("c");
-    write_files(&dir, &embedded_files(Language::C, &CHECKED_IN).unwrap()).unwrap();
-    std::fs::write(dir.join("driver.c"), driver_source()).unwrap();
-    let mut args: Vec<&str> = C_FLAGS.to_vec();
-    args.extend(["ked_kernels.c", "driver.c", "-o", "driver"]);
-    run("cc", &args, &dir);
-    let compared = compare_every_block(&dir.join("driver"), 0x5eed_c0de);
-    // 27 blocks for each of the three elements.
-    let expected: usize = CHECKED_IN.iter().map(|&s| blocks(&derive(s).unwrap()).len()).sum();
-    assert_eq!(compared, expected);
-    assert!(compared >= 3 * 27);
-
-    // The dispatcher, against the Rust one: every block by name, then the two failures.
+/// The dispatcher `ked_<element>_evaluate` the driver links (C or Fortran), against the Rust
+/// `evaluate`: every block by name, then the two failures (an unknown block, a short buffer).
+fn check_dispatcher(driver: &Path) {
     let mut rng = Rng(7);
     let mut input = String::new();
     let mut expected = Vec::new();
@@ -310,7 +292,7 @@ fn c_kernels_compile_warning_free_and_agree_with_rust() {
         }
     }
     input.push_str("E quintic 64 no_such_block 0\nE quintic 63 mass 2 L 0.3 m 0.2\n");
-    let lines = run_driver(&dir.join("driver"), &input);
+    let lines = run_driver(driver, &input);
     assert_eq!(lines.len(), expected.len() + 2);
     for (line, (what, rows, cols, want)) in lines.iter().zip(&expected) {
         let v = parse_line(line);
@@ -319,6 +301,23 @@ fn c_kernels_compile_warning_free_and_agree_with_rust() {
     }
     assert_eq!(lines[expected.len()], "1 0 0", "an unknown block is KED_UNKNOWN_BLOCK");
     assert_eq!(lines[expected.len() + 1], "2 0 0", "a short buffer is KED_OUT_TOO_SMALL");
+}
+
+#[test]
+fn c_kernels_compile_warning_free_and_agree_with_rust() {
+    let dir = scratch("c");
+    write_files(&dir, &embedded_files(Language::C, &CHECKED_IN).unwrap()).unwrap();
+    std::fs::write(dir.join("driver.c"), driver_source()).unwrap();
+    let mut args: Vec<&str> = C_FLAGS.to_vec();
+    args.extend(["ked_kernels.c", "driver.c", "-o", "driver"]);
+    run("cc", &args, &dir);
+    let compared = compare_every_block(&dir.join("driver"), 0x5eed_c0de);
+    // 27 blocks for each of the three elements.
+    let expected: usize = CHECKED_IN.iter().map(|&s| blocks(&derive(s).unwrap()).len()).sum();
+    assert_eq!(compared, expected);
+    assert!(compared >= 3 * 27);
+
+    check_dispatcher(&dir.join("driver"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -333,11 +332,13 @@ fn fortran_kernels_compile_warning_free_and_agree_with_rust() {
     args.extend(["-c", "ked_kernels.f90", "-o", "ked_kernels_f.o"]);
     run("gfortran", &args, &dir);
     let mut args: Vec<&str> = C_FLAGS.to_vec();
-    args.extend(["-DKED_NO_EVALUATE", "-c", "driver.c", "-o", "driver.o"]);
+    args.extend(["-c", "driver.c", "-o", "driver.o"]);
     run("cc", &args, &dir);
     run("gfortran", &["driver.o", "ked_kernels_f.o", "-o", "driver"], &dir);
     let compared = compare_every_block(&dir.join("driver"), 0xf0_47a4);
     assert!(compared >= 3 * 27);
+    // The Fortran evaluate, through the C declaration of the header.
+    check_dispatcher(&dir.join("driver"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -2,12 +2,14 @@
 //! block, `ked_<element>_<block>(<param>, …, out)` with `bind(c)` under the same name as the C
 //! function and the same arguments (`real(c_double), value, intent(in)`, then
 //! `real(c_double), intent(out) :: out(n*n)` written row-major), so that C and Fortran
-//! callers see one ABI. Free form; lines are continued with `&` before column 100.
+//! callers see one ABI. `ked_<element>_evaluate` is the C dispatcher's `bind(c)` twin (a
+//! block by its name, the inputs by their symbol names through a callback), so that the
+//! same C declaration calls either. Free form; lines are continued with `&` before column 100.
 
 use std::fmt::Write;
 
 use crate::element::Element;
-use crate::ir::{block_doc, blocks, lower, param_ident, Expr};
+use crate::ir::{block_doc, blocks, lower, param_ident, param_key, Expr};
 use crate::render::{derive_args, float_literal, infix, overview, wrap};
 
 /// The file's name.
@@ -64,7 +66,21 @@ n). The subroutines are pure and bind(c) with the names and arguments of the C f
 `ked generate --lang c`: inputs by value, out by reference.",
     ));
     comment(&mut f, "", &top);
-    f.push_str("module ked_kernels\n    use, intrinsic :: iso_c_binding, only: c_double\n    implicit none\n    private\n");
+    f.push_str(
+        "module ked_kernels\n    use, intrinsic :: iso_c_binding, only: c_char, c_double, c_f_procpointer, c_funptr, &\n        \
+c_int, c_null_char, c_ptr, c_size_t\n    implicit none\n    private\n",
+    );
+    // The return values of evaluate, and the callback it reads the inputs through (the C
+    // `double (*value)(const char *symbol, void *context)`).
+    f.push_str(
+        "\n    !> Return values of ked_<element>_evaluate (KED_OK, KED_UNKNOWN_BLOCK, KED_OUT_TOO_SMALL in C).\n    \
+integer(c_int), parameter, public :: ked_ok = 0, ked_unknown_block = 1, ked_out_too_small = 2\n\n    \
+!> The input callback of evaluate: the value of the input named by the C string symbol.\n    \
+abstract interface\n        function ked_value(symbol, context) bind(c) result(v)\n            \
+import :: c_char, c_double, c_ptr\n            character(kind=c_char), intent(in) :: symbol(*)\n            \
+type(c_ptr), value :: context\n            real(c_double) :: v\n        end function ked_value\n    end interface\n    \
+public :: ked_value\n",
+    );
     let mut bodies = String::new();
     for element in elements {
         let name = element.name();
@@ -137,9 +153,80 @@ n). The subroutines are pure and bind(c) with the names and arguments of the C f
             }
             let _ = writeln!(bodies, "    end subroutine {sub}");
         }
+        evaluate(&mut f, &mut bodies, element, &bs);
     }
+    // The block-name comparison of every evaluate.
+    bodies.push_str(
+        "\n    !> Whether the NUL-terminated C string s is name.\n    pure function ked_name_is(s, name) result(same)\n        \
+character(kind=c_char), intent(in) :: s(*)\n        character(len=*), intent(in) :: name\n        logical :: same\n        \
+integer :: i\n        same = .false.\n        do i = 1, len(name)\n            if (s(i) /= name(i:i)) return\n        end do\n        \
+same = s(len(name) + 1) == c_null_char\n    end function ked_name_is\n",
+    );
     f.push_str("\ncontains\n");
     f.push_str(&bodies);
     f.push_str("\nend module ked_kernels\n");
     f
+}
+
+/// `ked_<element>_evaluate`: the block named by the C string `block`, its inputs read through
+/// `value(symbol, context)` by their symbol names, written into `out(1:rows*cols)` row-major;
+/// `ked_out_too_small` (nothing written) when `out_len` is short, `ked_unknown_block` for a
+/// name not in the element. `rows` and `cols` are set only on success, as in C.
+fn evaluate(f: &mut String, bodies: &mut String, element: &Element, bs: &[crate::ir::Block]) {
+    let name = element.name();
+    let sub = format!("ked_{name}_evaluate");
+    let _ = writeln!(f, "    public :: {sub}");
+    let _ = writeln!(bodies);
+    comment(
+        bodies,
+        "    ",
+        &[format!(
+            "Evaluates the {name} block called block (a NUL-terminated name, one of the subroutines above without the \
+ked_{name}_ prefix), reading each input by its symbol name through value(symbol, context) (L, m, EA, EI, thetadot, \
+thetaddot, x1dot, y1dot, x1ddot, y1ddot, ax1, ay1, gX, gY, P0, P1, P2, c, s, x; in an unspecified order), and writes \
+it row-major into out. Returns ked_ok with rows and cols set, ked_unknown_block, or ked_out_too_small when out_len < \
+rows * cols (nothing is written then). bind(c) as the C function of the same name. Meant for tools; solvers call the \
+typed subroutines."
+        )],
+    );
+    statement(
+        bodies,
+        "    ",
+        &format!("function {sub}(block, value, context, out, out_len, rows, cols) bind(c, name=\"{sub}\") result(status)"),
+    );
+    for line in [
+        "character(kind=c_char), intent(in) :: block(*)",
+        "type(c_funptr), value :: value",
+        "type(c_ptr), value :: context",
+        "integer(c_size_t), value :: out_len",
+        "real(c_double), intent(inout) :: out(*)",
+        "integer(c_size_t), intent(inout) :: rows, cols",
+        "integer(c_int) :: status",
+        "procedure(ked_value), pointer :: input",
+    ] {
+        let _ = writeln!(bodies, "        {line}");
+    }
+    let _ = writeln!(bodies, "        call c_f_procpointer(value, input)");
+    for b in bs {
+        let size = b.value.rows() * b.value.cols();
+        let _ = writeln!(bodies, "        if (ked_name_is(block, \"{}\")) then", b.name);
+        let _ = writeln!(
+            bodies,
+            "            if (out_len < {size}) then\n                status = ked_out_too_small\n                return\n            end if"
+        );
+        let mut args: Vec<String> = b
+            .params
+            .iter()
+            .map(|&v| format!("input(\"{}\" // c_null_char, context)", param_key(v)))
+            .collect();
+        args.push(format!("out(1:{size})"));
+        statement(bodies, "            ", &format!("call ked_{name}_{}({})", b.name, args.join(", ")));
+        let _ = writeln!(
+            bodies,
+            "            rows = {}\n            cols = {}\n            status = ked_ok\n            return\n        end if",
+            b.value.rows(),
+            b.value.cols()
+        );
+    }
+    let _ = writeln!(bodies, "        status = ked_unknown_block\n    end function {sub}");
 }
