@@ -21,13 +21,13 @@ pub struct Element {
     pub shape: ShapeFunctions,
     pub integrals: Integrals,
     pub eom: EquationsOfMotion,
-    /// The thesis' [A_D] = m([A] − [A]ᵀ) (7.25).
+    /// The thesis' \[A_D] = m(\[A] − \[A]ᵀ) (7.25).
     pub a_d: Matrix,
     /// Coefficient of θ̇² in K_D.
     pub centrifugal: Matrix,
     /// Coefficient of θ̈ in K_D.
     pub tangential: Matrix,
-    /// Geometric (axial-force) stiffness K_G = Σ Pⱼ [K_Gj] for P(x) = P₀ + P₁x + P₂x²: the
+    /// Geometric (axial-force) stiffness K_G = Σ Pⱼ \[K_Gj] for P(x) = P₀ + P₁x + P₂x²: the
     /// Hessian of V_G = ½ ∫ P w'² dx in the nodal coordinates. It adds to K_D when the axial
     /// force of the link is known (from the rigid-body inverse dynamics); the thesis drops it.
     pub geometric: Matrix,
@@ -37,12 +37,12 @@ pub struct Element {
     /// Q with the rates ẍ₁, ÿ₁ replaced by the acceleration components of node 1 in the
     /// element frame: a_x1 = ẍ₁ − θ̇ẏ₁, a_y1 = ÿ₁ + θ̇ẋ₁.
     pub load_accel: Matrix,
-    /// [T].
+    /// \[T].
     pub rotation: Matrix,
     pub global: Global,
 }
 
-/// The global blocks [T][X][T]ᵀ and [T](Q).
+/// The global blocks \[T]\[X]\[T]ᵀ and \[T](Q).
 #[derive(Clone, Debug)]
 pub struct Global {
     pub mass: Matrix,
@@ -56,9 +56,9 @@ pub struct Global {
     pub load: Matrix,
     pub load_accel: Matrix,
     pub gravity_load: Matrix,
-    /// Frame-rate terms of the coefficient of S' that a time-varying [T] adds: 2[T][M_D][Ṫ]ᵀ.
+    /// Frame-rate terms of the coefficient of S' that a time-varying \[T] adds: 2\[T]\[M_D]\[Ṫ]ᵀ.
     pub frame_damping: Matrix,
-    /// Frame-rate terms of the coefficient of S: [T][M_D][T̈]ᵀ + [T] gyroscopic [Ṫ]ᵀ.
+    /// Frame-rate terms of the coefficient of S: \[T]\[M_D][T̈]ᵀ + \[T] gyroscopic \[Ṫ]ᵀ.
     pub frame_stiffness: Matrix,
 }
 

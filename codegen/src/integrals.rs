@@ -10,26 +10,26 @@ use crate::shape::{dx, ShapeFunctions};
 pub struct Integrals {
     /// (E) = ∫ N_uᵀ dx (B.1).
     pub e: Matrix,
-    /// [B] = ∫ N_uᵀ N_u dx (B.2).
+    /// \[B] = ∫ N_uᵀ N_u dx (B.2).
     pub b: Matrix,
-    /// [A] = ∫ N_uᵀ N_w dx (B.3).
+    /// \[A] = ∫ N_uᵀ N_w dx (B.3).
     pub a: Matrix,
     /// (G) = ∫ N_wᵀ dx (B.4).
     pub g: Matrix,
-    /// [M] = ∫ N_wᵀ N_w dx (B.5).
+    /// \[M] = ∫ N_wᵀ N_w dx (B.5).
     pub m: Matrix,
     /// (N) = ∫ x N_uᵀ dx (B.6).
     pub n: Matrix,
     /// (L) = ∫ x N_wᵀ dx (B.7).
     pub l: Matrix,
-    /// [K₁] = EA ∫ N_u'ᵀ N_u' dx, the axial part of [K].
+    /// \[K₁] = EA ∫ N_u'ᵀ N_u' dx, the axial part of \[K].
     pub k_axial: Matrix,
-    /// [K₂] = EI ∫ N_w''ᵀ N_w'' dx, the bending part of [K].
+    /// \[K₂] = EI ∫ N_w''ᵀ N_w'' dx, the bending part of \[K].
     pub k_bending: Matrix,
-    /// [K] = [K₁] + [K₂] (D.28), from V₁ = ½ EA ∫ u'² + ½ EI ∫ w''² (6.14).
+    /// \[K] = \[K₁] + \[K₂] (D.28), from V₁ = ½ EA ∫ u'² + ½ EI ∫ w''² (6.14).
     pub k: Matrix,
-    /// [K_Gj] = ∫ xʲ N_w'ᵀ N_w' dx, j = 0, 1, 2: the geometric (axial-force) stiffness of an
-    /// axial force P(x) = P₀ + P₁x + P₂x² is Σ Pⱼ [K_Gj], from V_G = ½ ∫ P w'² dx. Not in the
+    /// \[K_Gj] = ∫ xʲ N_w'ᵀ N_w' dx, j = 0, 1, 2: the geometric (axial-force) stiffness of an
+    /// axial force P(x) = P₀ + P₁x + P₂x² is Σ Pⱼ \[K_Gj], from V_G = ½ ∫ P w'² dx. Not in the
     /// thesis, whose linear theory drops the product of the axial force and the slope.
     pub k_geometric: [Matrix; 3],
     /// The coefficients D_j of (w'')² = Σ D_j x^j in the nodal coordinates q_i (D.9–D.22).

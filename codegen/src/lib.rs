@@ -3,12 +3,12 @@
 //!
 //! The pipeline, one module a stage, each taking the previous stage's plain data:
 //!
-//! 1. [`shape`] — element spec → nodal conditions [C], exact [C]⁻¹, shape functions;
-//! 2. [`integrals`] — shape functions → (E), [B], [A], (G), [M], (N), (L), [K];
+//! 1. [`shape`] — element spec → nodal conditions \[C], exact \[C]⁻¹, shape functions;
+//! 2. [`integrals`] — shape functions → (E), \[B], \[A], (G), \[M], (N), (L), \[K];
 //! 3. [`eom`] — shape functions → kinetic and potential energy → Lagrange's equations,
 //!    split into M_D, gyroscopic, K_D and Q; [`nonlinear`] — the next-order strain
 //!    terms of ε = u′ + ½w′² (energy, internal forces, tangents) the linear theory drops;
-//! 4. [`rotation`] — local blocks → global blocks [T][X][T]ᵀ, [T](Q);
+//! 4. [`rotation`] — local blocks → global blocks \[T]\[X]\[T]ᵀ, \[T](Q);
 //! 5. [`element`] — runs 1–4 and checks their identities; the record the emitters walk;
 //! 6. [`report`] — Markdown, LaTeX and JSON of every derived object;
 //! 7. [`ir`] — every block lowered to a language-neutral straight-line program;

@@ -171,7 +171,7 @@ pub fn invert_rational(a: &[Vec<BigRational>]) -> Option<Vec<Vec<BigRational>>> 
 }
 
 /// A matrix whose entries are the rationals `a`, times one monomial per row and column:
-/// entry (i, j) = a[i][j] · row[i] · col[j].
+/// entry (i, j) = a\[i]\[j] · row\[i] · col\[j].
 pub fn scaled_matrix(a: &[Vec<BigRational>], row: &[Monomial], col: &[Monomial]) -> Matrix {
     Matrix::from_fn(a.len(), a[0].len(), |i, j| Poly::term(a[i][j].clone(), row[i].mul(&col[j])))
 }

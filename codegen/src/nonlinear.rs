@@ -9,12 +9,12 @@
 //! V₄ = ⅛ EA ∫ w′⁴ dx         (quartic),
 //! ```
 //!
-//! V₂ the linear theory's ½ sᵀ[K]s. The internal force ∂(V₃ + V₄)/∂s splits into three
+//! V₂ the linear theory's ½ sᵀ\[K]s. The internal force ∂(V₃ + V₄)/∂s splits into three
 //! effects, each with its exact Jacobian (the tangent stiffness):
 //!
 //! - **axial force** (the w-DOF rows of ∂V₃/∂s): EA ∫ u′ w′ N_w′ᵀ dx, the geometric
 //!   stiffness of the element's own elastic axial force N = EA u′ acting on the slope; its
-//!   w–w tangent is [K_G] (the linear theory's geometric stiffness) at P(x) = EA u′(x), checked;
+//!   w–w tangent is \[K_G] (the linear theory's geometric stiffness) at P(x) = EA u′(x), checked;
 //! - **foreshortening** (the u-DOF rows of ∂V₃/∂s): ½ EA ∫ w′² N_u′ᵀ dx, the pull that bending
 //!   puts on the chord (a bent link is shorter between its ends);
 //! - **quartic** (∂V₄/∂s): ½ EA ∫ w′³ N_w′ᵀ dx, the stiffening of large slopes.

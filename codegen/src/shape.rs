@@ -1,4 +1,4 @@
-//! Stage 1 — shape functions: the nodal conditions [C] of an element spec, their exact
+//! Stage 1 — shape functions: the nodal conditions \[C] of an element spec, their exact
 //! inverse, and the interpolation of `u` and `w` (thesis Ch. V and App. C, generalised).
 
 use num_bigint::BigInt;
@@ -146,9 +146,9 @@ impl Dof {
 /// The result of stage 1.
 #[derive(Clone, Debug)]
 pub struct ShapeFunctions {
-    /// [C]: nodal values of the coefficient basis, (s) = [C](A) (eq 5.16).
+    /// \[C]: nodal values of the coefficient basis, (s) = \[C](A) (eq 5.16).
     pub c: Matrix,
-    /// [C]⁻¹ (eq 5.23).
+    /// \[C]⁻¹ (eq 5.23).
     pub c_inv: Matrix,
     /// u(x) = N_u(x)·s, one entry per DOF (zero at transverse DOFs).
     pub n_u: Vec<Poly>,
@@ -160,12 +160,12 @@ fn falling_factorial(p: u32, j: u32) -> BigInt {
     (p - j + 1..=p).map(BigInt::from).product()
 }
 
-/// Builds [C] from the nodal conditions and inverts it exactly.
+/// Builds \[C] from the nodal conditions and inverts it exactly.
 ///
 /// Every condition is homogeneous in L: the entry for DOF `d^j/dx^j` and coefficient
 /// `x^p` is `C₁·L^(p−j)` with `C₁` a pure rational (its value at L = 1). Hence
-/// [C] = diag(L^−j)·[C₁]·diag(L^p) and [C]⁻¹ = diag(L^−p)·[C₁]⁻¹·diag(L^j): the inverse is
-/// exact rational Gauss–Jordan on [C₁], and the product [C][C]⁻¹ = I is checked exactly.
+/// \[C] = diag(L^−j)·\[C₁]·diag(L^p) and \[C]⁻¹ = diag(L^−p)·\[C₁]⁻¹·diag(L^j): the inverse is
+/// exact rational Gauss–Jordan on \[C₁], and the product \[C]\[C]⁻¹ = I is checked exactly.
 pub fn shape_functions(spec: &ElementSpec) -> Result<ShapeFunctions, String> {
     let dofs = spec.dof_list();
     let slots = spec.coefficient_slots();

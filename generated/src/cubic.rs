@@ -427,7 +427,7 @@ pub fn gravity_load(l: f64, m: f64, gx: f64, gy: f64, c: f64, s: f64) -> [f64; 6
     out[5] = v2;
     out
 }
-/// Frame-rate damping 2 [T] M_D [T']^T, the coefficient of S' that the rotation rate adds in global axes of the `cubic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Frame-rate damping 2 \[T] M_D \[T']^T, the coefficient of S' that the rotation rate adds in global axes of the `cubic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 1, axial continuity 0, 6 DOFs ordered u(0), w(0), w'(0), u(L), w(L), w'(L).
 /// Exact formula: object `frame_damping_T` of `ked derive --element cubic`; regenerate with `cargo run --bin ked -- generate`.
@@ -488,7 +488,7 @@ pub fn frame_damping_global(
     out[5][4] = v6;
     out
 }
-/// Frame-rate stiffness [T] M_D [T'']^T + [T] gyroscopic [T']^T, the coefficient of S that the rotation adds in global axes of the `cubic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Frame-rate stiffness \[T] M_D \[T'']^T + \[T] gyroscopic \[T']^T, the coefficient of S that the rotation adds in global axes of the `cubic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 1, axial continuity 0, 6 DOFs ordered u(0), w(0), w'(0), u(L), w(L), w'(L).
 /// Exact formula: object `frame_stiffness_T` of `ked derive --element cubic`; regenerate with `cargo run --bin ked -- generate`.
@@ -667,7 +667,7 @@ pub fn shape_w_xx(l: f64, x: f64) -> [f64; 6] {
     out[5] = inv_l * (6.0 * t0 - 2.0);
     out
 }
-/// Mass matrix M_D, the coefficient of s'' of the `cubic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Mass matrix M_D, the coefficient of s'' of the `cubic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 1, axial continuity 0, 6 DOFs ordered u(0), w(0), w'(0), u(L), w(L), w'(L).
 /// Exact formula: object `M_T` of `ked derive --element cubic`; regenerate with `cargo run --bin ked -- generate`.
@@ -737,7 +737,7 @@ pub fn mass_global(l: f64, m: f64, c: f64, s: f64) -> [[f64; 6]; 6] {
     out[5][5] = v9;
     out
 }
-/// Gyroscopic (Coriolis) matrix, the coefficient of s' (= -2 thetadot A_D) of the `cubic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Gyroscopic (Coriolis) matrix, the coefficient of s' (= -2 thetadot A_D) of the `cubic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 1, axial continuity 0, 6 DOFs ordered u(0), w(0), w'(0), u(L), w(L), w'(L).
 /// Exact formula: object `gyroscopic_T` of `ked derive --element cubic`; regenerate with `cargo run --bin ked -- generate`.
@@ -793,7 +793,7 @@ pub fn gyroscopic_global(
     out[5][4] = -v4;
     out
 }
-/// Elastic stiffness K (axial EA and bending EI) of the `cubic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Elastic stiffness K (axial EA and bending EI) of the `cubic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 1, axial continuity 0, 6 DOFs ordered u(0), w(0), w'(0), u(L), w(L), w'(L).
 /// Exact formula: object `stiffness_T` of `ked derive --element cubic`; regenerate with `cargo run --bin ked -- generate`.
@@ -865,7 +865,7 @@ pub fn stiffness_global(l: f64, ea: f64, ei: f64, c: f64, s: f64) -> [[f64; 6]; 
     out[5][5] = v5;
     out
 }
-/// Centrifugal stiffness, the coefficient of thetadot^2 in K_D of the `cubic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Centrifugal stiffness, the coefficient of thetadot^2 in K_D of the `cubic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 1, axial continuity 0, 6 DOFs ordered u(0), w(0), w'(0), u(L), w(L), w'(L).
 /// Exact formula: object `centrifugal_T` of `ked derive --element cubic`; regenerate with `cargo run --bin ked -- generate`.
@@ -935,7 +935,7 @@ pub fn centrifugal_global(l: f64, m: f64, c: f64, s: f64) -> [[f64; 6]; 6] {
     out[5][5] = -v9;
     out
 }
-/// Tangential stiffness, the coefficient of thetaddot in K_D of the `cubic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Tangential stiffness, the coefficient of thetaddot in K_D of the `cubic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 1, axial continuity 0, 6 DOFs ordered u(0), w(0), w'(0), u(L), w(L), w'(L).
 /// Exact formula: object `tangential_T` of `ked derive --element cubic`; regenerate with `cargo run --bin ked -- generate`.
@@ -984,7 +984,7 @@ pub fn tangential_global(l: f64, m: f64, c: f64, s: f64) -> [[f64; 6]; 6] {
     out[5][4] = -v4;
     out
 }
-/// Geometric (axial-force) stiffness for the axial force P(x) = p0 + p1 x + p2 x^2 along the element (tension positive, x from node 1): p0 K_G0 + p1 K_G1 + p2 K_G2, K_Gj = int x^j N_w'^T N_w' dx of the `cubic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Geometric (axial-force) stiffness for the axial force P(x) = p0 + p1 x + p2 x^2 along the element (tension positive, x from node 1): p0 K_G0 + p1 K_G1 + p2 K_G2, K_Gj = int x^j N_w'^T N_w' dx of the `cubic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 1, axial continuity 0, 6 DOFs ordered u(0), w(0), w'(0), u(L), w(L), w'(L).
 /// Exact formula: object `K_G_T` of `ked derive --element cubic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1059,7 +1059,7 @@ pub fn geometric_stiffness_global(
     out[5][5] = l * (0.13333333333333333 * p0 + 0.1 * t3 + 0.08571428571428572 * t4);
     out
 }
-/// Dynamic stiffness K_D = K + thetadot^2 centrifugal + thetaddot tangential, the coefficient of s of the `cubic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Dynamic stiffness K_D = K + thetadot^2 centrifugal + thetaddot tangential, the coefficient of s of the `cubic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 1, axial continuity 0, 6 DOFs ordered u(0), w(0), w'(0), u(L), w(L), w'(L).
 /// Exact formula: object `K_T` of `ked derive --element cubic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1181,7 +1181,7 @@ pub fn dynamic_stiffness_global(
     out[5][5] = -v14;
     out
 }
-/// Rigid-body inertia load Q, in the node-1 velocity (x1dot, y1dot) in the element frame and its rates x1ddot = d(x1dot)/dt, y1ddot = d(y1dot)/dt of the `cubic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Rigid-body inertia load Q, in the node-1 velocity (x1dot, y1dot) in the element frame and its rates x1ddot = d(x1dot)/dt, y1ddot = d(y1dot)/dt of the `cubic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 1, axial continuity 0, 6 DOFs ordered u(0), w(0), w'(0), u(L), w(L), w'(L).
 /// Exact formula: object `Q_T` of `ked derive --element cubic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1244,7 +1244,7 @@ pub fn load_global(
         * (0.08333333333333333 * t0 + 0.05 * t19 + 0.08333333333333333 * y1ddot);
     out
 }
-/// Rigid-body inertia load Q, in the node-1 acceleration (ax1, ay1) resolved in the element frame of the `cubic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Rigid-body inertia load Q, in the node-1 acceleration (ax1, ay1) resolved in the element frame of the `cubic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 1, axial continuity 0, 6 DOFs ordered u(0), w(0), w'(0), u(L), w(L), w'(L).
 /// Exact formula: object `Q_accel_T` of `ked derive --element cubic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1288,7 +1288,7 @@ pub fn load_accel_global(
     out[5] = t14 * (0.05 * t13 + 0.08333333333333333 * ay1);
     out
 }
-/// Gravity load on the elastic coordinates, for the global gravity vector (gx, gy) of the `cubic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Gravity load on the elastic coordinates, for the global gravity vector (gx, gy) of the `cubic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 1, axial continuity 0, 6 DOFs ordered u(0), w(0), w'(0), u(L), w(L), w'(L).
 /// Exact formula: object `Q_gravity_T` of `ked derive --element cubic`; regenerate with `cargo run --bin ked -- generate`.

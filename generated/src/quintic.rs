@@ -649,7 +649,7 @@ pub fn gravity_load(l: f64, m: f64, gx: f64, gy: f64, c: f64, s: f64) -> [f64; 8
     out[7] = -v3;
     out
 }
-/// Frame-rate damping 2 [T] M_D [T']^T, the coefficient of S' that the rotation rate adds in global axes of the `quintic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Frame-rate damping 2 \[T] M_D \[T']^T, the coefficient of S' that the rotation rate adds in global axes of the `quintic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 2, axial continuity 0, 8 DOFs ordered u(0), w(0), w'(0), w''(0), u(L), w(L), w'(L), w''(L).
 /// Exact formula: object `frame_damping_T` of `ked derive --element quintic`; regenerate with `cargo run --bin ked -- generate`.
@@ -725,7 +725,7 @@ pub fn frame_damping_global(
     out[7][5] = -v10;
     out
 }
-/// Frame-rate stiffness [T] M_D [T'']^T + [T] gyroscopic [T']^T, the coefficient of S that the rotation adds in global axes of the `quintic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Frame-rate stiffness \[T] M_D \[T'']^T + \[T] gyroscopic \[T']^T, the coefficient of S that the rotation adds in global axes of the `quintic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 2, axial continuity 0, 8 DOFs ordered u(0), w(0), w'(0), w''(0), u(L), w(L), w'(L), w''(L).
 /// Exact formula: object `frame_stiffness_T` of `ked derive --element quintic`; regenerate with `cargo run --bin ked -- generate`.
@@ -945,7 +945,7 @@ pub fn shape_w_xx(l: f64, x: f64) -> [f64; 8] {
     out[7] = t1 * (10.0 * t0 - 12.0 * t1 + 3.0);
     out
 }
-/// Mass matrix M_D, the coefficient of s'' of the `quintic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Mass matrix M_D, the coefficient of s'' of the `quintic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 2, axial continuity 0, 8 DOFs ordered u(0), w(0), w'(0), w''(0), u(L), w(L), w'(L), w''(L).
 /// Exact formula: object `M_T` of `ked derive --element quintic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1057,7 +1057,7 @@ pub fn mass_global(l: f64, m: f64, c: f64, s: f64) -> [[f64; 8]; 8] {
     out[7][7] = v17;
     out
 }
-/// Gyroscopic (Coriolis) matrix, the coefficient of s' (= -2 thetadot A_D) of the `quintic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Gyroscopic (Coriolis) matrix, the coefficient of s' (= -2 thetadot A_D) of the `quintic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 2, axial continuity 0, 8 DOFs ordered u(0), w(0), w'(0), w''(0), u(L), w(L), w'(L), w''(L).
 /// Exact formula: object `gyroscopic_T` of `ked derive --element quintic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1136,7 +1136,7 @@ pub fn gyroscopic_global(
     out[7][5] = v7;
     out
 }
-/// Elastic stiffness K (axial EA and bending EI) of the `quintic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Elastic stiffness K (axial EA and bending EI) of the `quintic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 2, axial continuity 0, 8 DOFs ordered u(0), w(0), w'(0), w''(0), u(L), w(L), w'(L), w''(L).
 /// Exact formula: object `stiffness_T` of `ked derive --element quintic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1245,7 +1245,7 @@ pub fn stiffness_global(l: f64, ea: f64, ei: f64, c: f64, s: f64) -> [[f64; 8]; 
     out[7][7] = v11;
     out
 }
-/// Centrifugal stiffness, the coefficient of thetadot^2 in K_D of the `quintic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Centrifugal stiffness, the coefficient of thetadot^2 in K_D of the `quintic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 2, axial continuity 0, 8 DOFs ordered u(0), w(0), w'(0), w''(0), u(L), w(L), w'(L), w''(L).
 /// Exact formula: object `centrifugal_T` of `ked derive --element quintic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1357,7 +1357,7 @@ pub fn centrifugal_global(l: f64, m: f64, c: f64, s: f64) -> [[f64; 8]; 8] {
     out[7][7] = -v17;
     out
 }
-/// Tangential stiffness, the coefficient of thetaddot in K_D of the `quintic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Tangential stiffness, the coefficient of thetaddot in K_D of the `quintic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 2, axial continuity 0, 8 DOFs ordered u(0), w(0), w'(0), w''(0), u(L), w(L), w'(L), w''(L).
 /// Exact formula: object `tangential_T` of `ked derive --element quintic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1429,7 +1429,7 @@ pub fn tangential_global(l: f64, m: f64, c: f64, s: f64) -> [[f64; 8]; 8] {
     out[7][5] = v7;
     out
 }
-/// Geometric (axial-force) stiffness for the axial force P(x) = p0 + p1 x + p2 x^2 along the element (tension positive, x from node 1): p0 K_G0 + p1 K_G1 + p2 K_G2, K_Gj = int x^j N_w'^T N_w' dx of the `quintic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Geometric (axial-force) stiffness for the axial force P(x) = p0 + p1 x + p2 x^2 along the element (tension positive, x from node 1): p0 K_G0 + p1 K_G1 + p2 K_G2, K_Gj = int x^j N_w'^T N_w' dx of the `quintic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 2, axial continuity 0, 8 DOFs ordered u(0), w(0), w'(0), w''(0), u(L), w(L), w'(L), w''(L).
 /// Exact formula: object `K_G_T` of `ked derive --element quintic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1575,7 +1575,7 @@ pub fn geometric_stiffness_global(
             + 0.0007215007215007215 * t4);
     out
 }
-/// Dynamic stiffness K_D = K + thetadot^2 centrifugal + thetaddot tangential, the coefficient of s of the `quintic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Dynamic stiffness K_D = K + thetadot^2 centrifugal + thetaddot tangential, the coefficient of s of the `quintic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 2, axial continuity 0, 8 DOFs ordered u(0), w(0), w'(0), w''(0), u(L), w(L), w'(L), w''(L).
 /// Exact formula: object `K_T` of `ked derive --element quintic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1769,7 +1769,7 @@ pub fn dynamic_stiffness_global(
     out[7][7] = -v26;
     out
 }
-/// Rigid-body inertia load Q, in the node-1 velocity (x1dot, y1dot) in the element frame and its rates x1ddot = d(x1dot)/dt, y1ddot = d(y1dot)/dt of the `quintic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Rigid-body inertia load Q, in the node-1 velocity (x1dot, y1dot) in the element frame and its rates x1ddot = d(x1dot)/dt, y1ddot = d(y1dot)/dt of the `quintic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 2, axial continuity 0, 8 DOFs ordered u(0), w(0), w'(0), w''(0), u(L), w(L), w'(L), w''(L).
 /// Exact formula: object `Q_T` of `ked derive --element quintic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1837,7 +1837,7 @@ pub fn load_global(
             + 0.008333333333333333 * y1ddot);
     out
 }
-/// Rigid-body inertia load Q, in the node-1 acceleration (ax1, ay1) resolved in the element frame of the `quintic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Rigid-body inertia load Q, in the node-1 acceleration (ax1, ay1) resolved in the element frame of the `quintic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 2, axial continuity 0, 8 DOFs ordered u(0), w(0), w'(0), w''(0), u(L), w(L), w'(L), w''(L).
 /// Exact formula: object `Q_accel_T` of `ked derive --element quintic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1889,7 +1889,7 @@ pub fn load_accel_global(
     out[7] = -t15 * (0.004761904761904762 * t13 + 0.008333333333333333 * ay1);
     out
 }
-/// Gravity load on the elastic coordinates, for the global gravity vector (gx, gy) of the `quintic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Gravity load on the elastic coordinates, for the global gravity vector (gx, gy) of the `quintic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 2, axial continuity 0, 8 DOFs ordered u(0), w(0), w'(0), w''(0), u(L), w(L), w'(L), w''(L).
 /// Exact formula: object `Q_gravity_T` of `ked derive --element quintic`; regenerate with `cargo run --bin ked -- generate`.

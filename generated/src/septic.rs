@@ -929,7 +929,7 @@ pub fn gravity_load(l: f64, m: f64, gx: f64, gy: f64, c: f64, s: f64) -> [f64; 1
     out[9] = v4;
     out
 }
-/// Frame-rate damping 2 [T] M_D [T']^T, the coefficient of S' that the rotation rate adds in global axes of the `septic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Frame-rate damping 2 \[T] M_D \[T']^T, the coefficient of S' that the rotation rate adds in global axes of the `septic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 3, axial continuity 0, 10 DOFs ordered u(0), w(0), w'(0), w''(0), w'''(0), u(L), w(L), w'(L), w''(L), w'''(L).
 /// Exact formula: object `frame_damping_T` of `ked derive --element septic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1020,7 +1020,7 @@ pub fn frame_damping_global(
     out[9][6] = v14;
     out
 }
-/// Frame-rate stiffness [T] M_D [T'']^T + [T] gyroscopic [T']^T, the coefficient of S that the rotation adds in global axes of the `septic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Frame-rate stiffness \[T] M_D \[T'']^T + \[T] gyroscopic \[T']^T, the coefficient of S that the rotation adds in global axes of the `septic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 3, axial continuity 0, 10 DOFs ordered u(0), w(0), w'(0), w''(0), w'''(0), u(L), w(L), w'(L), w''(L), w'''(L).
 /// Exact formula: object `frame_stiffness_T` of `ked derive --element septic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1281,7 +1281,7 @@ pub fn shape_w_xx(l: f64, x: f64) -> [f64; 10] {
     out[9] = t7 * (7.0 * t0 - 15.0 * t1 + 10.0 * t2 - 2.0);
     out
 }
-/// Mass matrix M_D, the coefficient of s'' of the `septic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Mass matrix M_D, the coefficient of s'' of the `septic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 3, axial continuity 0, 10 DOFs ordered u(0), w(0), w'(0), w''(0), w'''(0), u(L), w(L), w'(L), w''(L), w'''(L).
 /// Exact formula: object `M_T` of `ked derive --element septic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1445,7 +1445,7 @@ pub fn mass_global(l: f64, m: f64, c: f64, s: f64) -> [[f64; 10]; 10] {
     out[9][9] = v27;
     out
 }
-/// Gyroscopic (Coriolis) matrix, the coefficient of s' (= -2 thetadot A_D) of the `septic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Gyroscopic (Coriolis) matrix, the coefficient of s' (= -2 thetadot A_D) of the `septic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 3, axial continuity 0, 10 DOFs ordered u(0), w(0), w'(0), w''(0), w'''(0), u(L), w(L), w'(L), w''(L), w'''(L).
 /// Exact formula: object `gyroscopic_T` of `ked derive --element septic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1547,7 +1547,7 @@ pub fn gyroscopic_global(
     out[9][6] = -v10;
     out
 }
-/// Elastic stiffness K (axial EA and bending EI) of the `septic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Elastic stiffness K (axial EA and bending EI) of the `septic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 3, axial continuity 0, 10 DOFs ordered u(0), w(0), w'(0), w''(0), w'''(0), u(L), w(L), w'(L), w''(L), w'''(L).
 /// Exact formula: object `stiffness_T` of `ked derive --element septic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1704,7 +1704,7 @@ pub fn stiffness_global(l: f64, ea: f64, ei: f64, c: f64, s: f64) -> [[f64; 10];
     out[9][9] = v19;
     out
 }
-/// Centrifugal stiffness, the coefficient of thetadot^2 in K_D of the `septic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Centrifugal stiffness, the coefficient of thetadot^2 in K_D of the `septic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 3, axial continuity 0, 10 DOFs ordered u(0), w(0), w'(0), w''(0), w'''(0), u(L), w(L), w'(L), w''(L), w'''(L).
 /// Exact formula: object `centrifugal_T` of `ked derive --element septic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1868,7 +1868,7 @@ pub fn centrifugal_global(l: f64, m: f64, c: f64, s: f64) -> [[f64; 10]; 10] {
     out[9][9] = -v27;
     out
 }
-/// Tangential stiffness, the coefficient of thetaddot in K_D of the `septic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Tangential stiffness, the coefficient of thetaddot in K_D of the `septic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 3, axial continuity 0, 10 DOFs ordered u(0), w(0), w'(0), w''(0), w'''(0), u(L), w(L), w'(L), w''(L), w'''(L).
 /// Exact formula: object `tangential_T` of `ked derive --element septic`; regenerate with `cargo run --bin ked -- generate`.
@@ -1963,7 +1963,7 @@ pub fn tangential_global(l: f64, m: f64, c: f64, s: f64) -> [[f64; 10]; 10] {
     out[9][6] = -v10;
     out
 }
-/// Geometric (axial-force) stiffness for the axial force P(x) = p0 + p1 x + p2 x^2 along the element (tension positive, x from node 1): p0 K_G0 + p1 K_G1 + p2 K_G2, K_Gj = int x^j N_w'^T N_w' dx of the `septic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Geometric (axial-force) stiffness for the axial force P(x) = p0 + p1 x + p2 x^2 along the element (tension positive, x from node 1): p0 K_G0 + p1 K_G1 + p2 K_G2, K_Gj = int x^j N_w'^T N_w' dx of the `septic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 3, axial continuity 0, 10 DOFs ordered u(0), w(0), w'(0), w''(0), w'''(0), u(L), w(L), w'(L), w''(L), w'''(L).
 /// Exact formula: object `K_G_T` of `ked derive --element septic`; regenerate with `cargo run --bin ked -- generate`.
@@ -2192,7 +2192,7 @@ pub fn geometric_stiffness_global(
             + 0.00000431667098333765 * t4);
     out
 }
-/// Dynamic stiffness K_D = K + thetadot^2 centrifugal + thetaddot tangential, the coefficient of s of the `septic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Dynamic stiffness K_D = K + thetadot^2 centrifugal + thetaddot tangential, the coefficient of s of the `septic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 3, axial continuity 0, 10 DOFs ordered u(0), w(0), w'(0), w''(0), w'''(0), u(L), w(L), w'(L), w''(L), w'''(L).
 /// Exact formula: object `K_T` of `ked derive --element septic`; regenerate with `cargo run --bin ked -- generate`.
@@ -2448,7 +2448,7 @@ pub fn dynamic_stiffness_global(
     out[9][9] = -v40;
     out
 }
-/// Rigid-body inertia load Q, in the node-1 velocity (x1dot, y1dot) in the element frame and its rates x1ddot = d(x1dot)/dt, y1ddot = d(y1dot)/dt of the `septic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Rigid-body inertia load Q, in the node-1 velocity (x1dot, y1dot) in the element frame and its rates x1ddot = d(x1dot)/dt, y1ddot = d(y1dot)/dt of the `septic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 3, axial continuity 0, 10 DOFs ordered u(0), w(0), w'(0), w''(0), w'''(0), u(L), w(L), w'(L), w''(L), w'''(L).
 /// Exact formula: object `Q_T` of `ked derive --element septic`; regenerate with `cargo run --bin ked -- generate`.
@@ -2528,7 +2528,7 @@ pub fn load_global(
             + 0.0005952380952380953 * y1ddot);
     out
 }
-/// Rigid-body inertia load Q, in the node-1 acceleration (ax1, ay1) resolved in the element frame of the `septic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Rigid-body inertia load Q, in the node-1 acceleration (ax1, ay1) resolved in the element frame of the `septic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 3, axial continuity 0, 10 DOFs ordered u(0), w(0), w'(0), w''(0), w'''(0), u(L), w(L), w'(L), w''(L), w'''(L).
 /// Exact formula: object `Q_accel_T` of `ked derive --element septic`; regenerate with `cargo run --bin ked -- generate`.
@@ -2584,7 +2584,7 @@ pub fn load_accel_global(
     out[9] = t16 * (0.00033068783068783067 * t13 + 0.0005952380952380953 * ay1);
     out
 }
-/// Gravity load on the elastic coordinates, for the global gravity vector (gx, gy) of the `septic` element, in global axes ([T] X [T]^T, [T] Q; c = cos theta, s = sin theta).
+/// Gravity load on the elastic coordinates, for the global gravity vector (gx, gy) of the `septic` element, in global axes (\[T] X \[T]^T, \[T] Q; c = cos theta, s = sin theta).
 ///
 /// Element: transverse continuity k = 3, axial continuity 0, 10 DOFs ordered u(0), w(0), w'(0), w''(0), w'''(0), u(L), w(L), w'(L), w''(L), w'''(L).
 /// Exact formula: object `Q_gravity_T` of `ked derive --element septic`; regenerate with `cargo run --bin ked -- generate`.

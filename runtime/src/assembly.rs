@@ -3,7 +3,7 @@
 //!
 //! Every node of every link carries its translations (U, V) in global axes and its slopes
 //! and higher derivatives w', …, w^(k) relative to the rigid link. At a pin joint the links
-//! share (U, V) and keep their own slopes (thesis Figs 20–21, eq 8.1: the matrix [Z],
+//! share (U, V) and keep their own slopes (thesis Figs 20–21, eq 8.1: the matrix \[Z],
 //! generalised to n elements per link). Ground pins fix (U, V); pinned ends carry no moment,
 //! so w'' = 0 there (Fig. 22); the crank root follows the drive mode.
 //!
@@ -278,7 +278,7 @@ impl Model {
     ///   on a torsional spring and flywheel (compliant); a rigid beam rigidly driven from a
     ///   ground pin cannot move elastically at all, and fixes every node group it touches.
     /// - **Rigid links** keep one element and get their rigid-body conditions in
-    ///   [`crate::constraints`].
+    ///   `constraints`.
     /// - **Lumped masses** sit on the link [`Linkage::mass_carrier`] names (a block's own mass
     ///   on its point), moved to the beam end of their node group ([`Model::lumped`]).
     ///

@@ -27,12 +27,12 @@
 //! (`assembly::Model::beam_masses`), which hands the masses in: the four-bar's joint masses
 //! (the thesis' bearings) ride on the coupler's ends; a driven link's tip mass on its end; a
 //! slider-crank's slider on the rod's end. This module imports nothing of the assembly. The slider-crank's forces come from the
-//! generic inverse dynamics ([`crate::linkage_dynamics::slider_crank_axial`]).
+//! generic inverse dynamics (`slider_crank_axial`).
 
 use crate::inverse_dynamics::{driven_link_loads, fourbar_loads, LinkMass};
 use crate::kinematics::{AnyMechanism, LinkState};
 
-/// P(ξ) = p[0] + p[1] ξ + p[2] ξ², N, tension positive.
+/// P(ξ) = p\[0] + p\[1] ξ + p\[2] ξ², N, tension positive.
 pub type AxialForce = [f64; 3];
 
 /// The value of P at ξ.
@@ -41,7 +41,7 @@ pub fn at(p: &AxialForce, xi: f64) -> f64 {
 }
 
 /// P re-expanded about ξ = a: the coefficients in x = ξ − a (an element starting at a).
-pub fn shifted(p: &AxialForce, a: f64) -> AxialForce {
+pub(crate) fn shifted(p: &AxialForce, a: f64) -> AxialForce {
     [at(p, a), p[1] + 2.0 * p[2] * a, p[2]]
 }
 

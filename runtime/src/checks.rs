@@ -2,7 +2,7 @@
 //! revolutions (the run is measured in them; [`full_turn`], which the run itself calls, lives in
 //! [`crate::simulate`] and is re-exported here), does a link without geometric stiffening spin
 //! so fast that the linear formulation stops being trustworthy (how close the rigid-body loads
-//! come to buckling a link is a result of the run: [`crate::buckling`]).
+//! come to buckling a link is a result of the run: `buckling`).
 //!
 //! Users: [`crate::simulate::System::new`] refuses a linkage that cannot turn;
 //! [`crate::simulate::check_stiffness`] explains a negative stiffness mode by the spin; `ked

@@ -499,7 +499,7 @@ pub fn amplification(p: AlphaParameters, omega: f64, zeta: f64, h: f64) -> f64 {
 /// The real stability interval of an explicit Runge–Kutta tableau: the largest x with
 /// |R(−y)| ≤ 1 for all 0 ≤ y ≤ x, R(z) = 1 + z bᵀ(I − zA)⁻¹𝟙 its stability polynomial,
 /// found by a scan in steps of 1e-3 (the interval is O(1) to O(10) for the pairs in use).
-pub fn stability_interval(tableau: &crate::integrators::Tableau) -> f64 {
+pub(crate) fn stability_interval(tableau: &crate::integrators::Tableau) -> f64 {
     let r = |z: f64| {
         let mut g = Vec::with_capacity(tableau.stages());
         for row in tableau.a.iter() {

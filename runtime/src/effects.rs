@@ -99,7 +99,7 @@ impl Effect {
 ///
 /// `configs` rigid configurations spread over a revolution are solved once; then `batches`
 /// passes over them are timed, and the median pass is divided by `configs`.
-pub fn assembly_time(sys: &System, terms: &Terms, configs: usize, batches: usize) -> Result<f64, RunError> {
+pub(crate) fn assembly_time(sys: &System, terms: &Terms, configs: usize, batches: usize) -> Result<f64, RunError> {
     let period = std::f64::consts::TAU / sys.drive.speed().abs();
     let states: Vec<Vec<LinkState>> = (0..configs)
         .map(|i| {
@@ -137,7 +137,7 @@ pub fn median(v: &mut [f64]) -> f64 {
 /// The assembly time that `on` adds over `off`, seconds per assembly: the two are timed in
 /// alternating passes, so that drifts of the machine's speed fall on both, and the median of
 /// the paired differences is returned.
-pub fn assembly_cost(sys: &System, on: &Terms, off: &Terms, configs: usize, batches: usize) -> Result<f64, RunError> {
+pub(crate) fn assembly_cost(sys: &System, on: &Terms, off: &Terms, configs: usize, batches: usize) -> Result<f64, RunError> {
     let mut diffs: Vec<f64> = (0..batches)
         .map(|_| Ok(assembly_time(sys, on, configs, 1)? - assembly_time(sys, off, configs, 1)?))
         .collect::<Result<_, RunError>>()?;

@@ -15,7 +15,7 @@
 //! M_P = J α + S e × (a_P − g)                               (= I_G α + r_G × m (a_G − g))
 //! ```
 //!
-//! ([`required_load`]). Writing these three equations for each moving link with the joint
+//! (`required_load`). Writing these three equations for each moving link with the joint
 //! forces as unknowns gives a square linear system, the thesis' `[D](F) = (E)` (4.16), which is
 //! assembled and solved by LU here: 9 × 9 for the four-bar ([`fourbar_loads`]), 8 × 8 for the
 //! slider-crank ([`slider_crank_loads`]), and trivially for a driven link ([`driven_link_loads`]).
@@ -134,7 +134,7 @@ fn required(link: &LinkState, m: MassMoments, gravity: Vec2) -> Load {
 /// The net external load other than gravity, reduced to the start node, that the motion of
 /// `link` requires (Newton–Euler about the start node, see the module documentation).
 /// `gravity` is the gravitational acceleration vector, m/s² (e.g. `[0.0, -9.80665]`).
-pub fn required_load(link: &LinkState, mass: &LinkMass, gravity: Vec2) -> Load {
+pub(crate) fn required_load(link: &LinkState, mass: &LinkMass, gravity: Vec2) -> Load {
     required(link, mass.moments(link.length), gravity)
 }
 
@@ -393,7 +393,7 @@ pub struct ForceRow {
 }
 
 /// The four-bar's loads at each of the given crank states (e.g. one turn at constant speed).
-pub fn fourbar_force_table(
+pub(crate) fn fourbar_force_table(
     fourbar: &FourBar,
     masses: &[LinkMass; 3],
     gravity: Vec2,
@@ -411,7 +411,7 @@ pub fn fourbar_force_table(
         .collect()
 }
 
-/// The header of [`write_forces_csv`]. Joints are named as in the thesis (Fig. 5): M crank
+/// The header of `write_forces_csv`. Joints are named as in the thesis (Fig. 5): M crank
 /// pivot, A crank pin, B rocker pin, Q rocker pivot.
 pub const FORCES_CSV_HEADER: &str = "crank_angle_deg,M_Fx_N,M_Fy_N,A_Fx_N,A_Fy_N,B_Fx_N,B_Fy_N,Q_Fx_N,Q_Fy_N,torque_N_m";
 
@@ -422,7 +422,7 @@ pub const FORCES_CSV_HEADER: &str = "crank_angle_deg,M_Fx_N,M_Fy_N,A_Fx_N,A_Fy_N
 /// coupler, at B the coupler on the rocker, at Q the ground on the rocker; the torque is the
 /// driver's on the crank, counter-clockwise positive. Forces are written in the shortest form
 /// that reads back to the same `f64`.
-pub fn write_forces_csv<W: Write>(mut out: W, rows: &[ForceRow]) -> io::Result<()> {
+pub(crate) fn write_forces_csv<W: Write>(mut out: W, rows: &[ForceRow]) -> io::Result<()> {
     writeln!(out, "{FORCES_CSV_HEADER}")?;
     for row in rows {
         let l = &row.loads;

@@ -134,17 +134,6 @@ pub struct LinkPeaks {
     pub axial_min: Extreme,
 }
 
-impl LinkPeaks {
-    /// The bending extreme of larger magnitude.
-    pub fn bending_peak(&self) -> Extreme {
-        if self.bending_max.value >= -self.bending_min.value {
-            self.bending_max
-        } else {
-            self.bending_min
-        }
-    }
-}
-
 /// Per link, the extremes of its strains over `frames` (none: zeros at the start).
 pub fn link_peaks(model: &Model, frames: &[Frame]) -> Vec<LinkPeaks> {
     model

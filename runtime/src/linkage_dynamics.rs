@@ -14,7 +14,7 @@
 //! ```
 //!
 //! is the generalized load R = (F, M_P) on the link's (x, y, φ) that the motion requires
-//! ([`crate::inverse_dynamics::required_load`] is the same for a beam with end masses). The
+//! (`required_load` is the same for a beam with end masses). The
 //! joints and drives supply it through their Lagrange multipliers λ: the constraint load on the
 //! coordinates is −Φ_qᵀ λ, so
 //!
@@ -162,7 +162,7 @@ fn rot(phi: f64, s: Vec2) -> Vec2 {
 }
 
 /// The generalized load (F_x, F_y, M_P) each link's motion requires, stacked.
-pub fn required_loads(linkage: &Linkage, masses: &[BodyMass], c: &Configuration) -> DVector<f64> {
+pub(crate) fn required_loads(linkage: &Linkage, masses: &[BodyMass], c: &Configuration) -> DVector<f64> {
     let g = linkage.gravity;
     let mut r = DVector::zeros(3 * masses.len());
     for (k, m) in masses.iter().enumerate() {
@@ -305,7 +305,7 @@ pub fn loads(solver: &Solver, masses: &[BodyMass], c: &Configuration) -> Result<
 /// the generic inverse dynamics: the links carry `masses` (uniform μ and their node masses) and
 /// the slider, a block of `slider_mass` at the rod's end, runs on the frictionless guide. The
 /// form [`crate::axial_force`] gives the geometric stiffness.
-pub fn slider_crank_axial(
+pub(crate) fn slider_crank_axial(
     mechanism: &crate::kinematics::SliderCrank,
     states: &[crate::kinematics::LinkState; 2],
     masses: &[crate::inverse_dynamics::LinkMass; 2],

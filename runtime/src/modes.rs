@@ -162,7 +162,7 @@ pub struct LinkEstimate {
 }
 
 /// The first pinned–pinned bending frequency (π / 2L²) √(EI/m) of each link of a model.
-pub fn link_estimates(model: &Model) -> Vec<LinkEstimate> {
+pub(crate) fn link_estimates(model: &Model) -> Vec<LinkEstimate> {
     model
         .links
         .iter()
@@ -303,7 +303,7 @@ pub fn modes(scene: &Scene, step_deg: f64, count: usize) -> Result<ModesResult, 
 }
 
 /// `modes.csv`: one row per crank angle, variant and mode.
-pub fn modes_csv(r: &ModesResult) -> String {
+pub(crate) fn modes_csv(r: &ModesResult) -> String {
     let names: Vec<&str> = r.links.iter().map(|l| l.name).collect();
     let mut out = format!(
         "crank_deg,variant,mode,frequency_hz,dominant_link,{}\n",
@@ -332,7 +332,7 @@ fn dominant(shares: &[f64]) -> usize {
 }
 
 /// `shapes.csv`: the M-orthonormal mode shapes in every global DOF (m, rad, 1/m).
-pub fn shapes_csv(r: &ModesResult) -> String {
+pub(crate) fn shapes_csv(r: &ModesResult) -> String {
     let mut out = format!("crank_deg,variant,mode,{}\n", r.labels.join(","));
     for s in &r.samples {
         for (j, shape) in s.shapes.iter().enumerate() {
@@ -369,7 +369,7 @@ pub fn ranges(r: &ModesResult, variant: Variant) -> Vec<(f64, f64, &'static str)
 }
 
 /// The thesis' single-link frequencies (calculated, measured) from its transcribed tables.
-pub fn thesis_frequencies() -> Vec<(String, Option<f64>, Option<f64>)> {
+pub(crate) fn thesis_frequencies() -> Vec<(String, Option<f64>, Option<f64>)> {
     let tables: toml::Table = crate::report::THESIS_TABLES.parse().expect("the transcribed tables parse");
     let nf = &tables["natural_frequencies"];
     ["input", "coupler", "output"]
@@ -410,7 +410,7 @@ pub fn summary_md(r: &ModesResult, scene_file: &str, scene: &Scene) -> String {
 }
 
 /// The SVG plot: the lowest modes against crank angle, dynamic solid, elastic dashed.
-pub fn modes_svg(r: &ModesResult, title: &str) -> String {
+pub(crate) fn modes_svg(r: &ModesResult, title: &str) -> String {
     let count = r.samples.iter().map(|s| s.frequencies_hz.len()).min().unwrap_or(0);
     let mut series = Vec::new();
     for variant in Variant::BOTH {
@@ -442,7 +442,7 @@ pub fn modes_svg(r: &ModesResult, title: &str) -> String {
 /// deformed linkages: `mode-<k>-at-<angle>deg.svg` per mode and angle, and with `vtk`
 /// `mode-<k>-at-<angle>deg.vtp` and a collection `shapes.pvd` (time: the index of the file).
 /// A shape is M-normalised, so its size is arbitrary: each drawing takes its own scale
-/// ([`crate::mechanism_svg::fitting_scale`]), stated on it, and colours its bending strain
+/// (`fitting_scale`), stated on it, and colours its bending strain
 /// relative to its own largest. The VTK files hold the M-normalised shape as it is.
 pub fn shape_files(scene: &Scene, at_deg: &[f64], count: usize, vtk: bool) -> Result<Vec<(String, Vec<u8>)>, ModesError> {
     use crate::link_field::{field, largest_displacement, Frame, INTERIOR_STATIONS};

@@ -28,7 +28,7 @@
 //! Two runs onto one target at once both succeed: their replacements are serialised by the
 //! `.NAME.lock` file and the later one wins.
 //!
-//! A single file (`ked synth --scene-out`) goes through [`write_file`]: refused when it is a
+//! A single file (`ked synth --scene-out`) goes through `write_file`: refused when it is a
 //! symbolic link, one of the inputs, or an existing file ked did not write; written to a
 //! temporary file and renamed.
 
@@ -99,7 +99,7 @@ fn remove_path(p: &Path) {
 
 /// Installs the handler that removes this process's temporary outputs on SIGINT, SIGTERM and
 /// SIGHUP, then exits with [`INTERRUPTED`]. For programs (the `ked` binary); a library user
-/// with its own handler can call [`remove_temporaries`] from it instead.
+/// with its own handler can call `remove_temporaries` from it instead.
 pub fn clean_up_on_signals() {
     let _ = ctrlc::set_handler(|| {
         remove_temporaries();
@@ -109,7 +109,7 @@ pub fn clean_up_on_signals() {
 
 /// Removes every temporary directory, file and lock this process holds (the previous outputs
 /// stay as they were). Waits for a replacement under way to finish.
-pub fn remove_temporaries() {
+pub(crate) fn remove_temporaries() {
     let mut live = live();
     for p in live.drain(..) {
         remove_path(&p);
@@ -562,7 +562,7 @@ pub fn check_file(path: &Path, inputs: &[&Path]) -> Result<(), OutputError> {
 
 /// Writes a single output file after [`check_file`]: into a temporary file beside it, renamed
 /// into place.
-pub fn write_file(path: &Path, contents: &[u8], inputs: &[&Path]) -> Result<(), OutputError> {
+pub(crate) fn write_file(path: &Path, contents: &[u8], inputs: &[&Path]) -> Result<(), OutputError> {
     check_file(path, inputs)?;
     if !contents.starts_with(FILE_MARKER.as_bytes()) {
         return Err(refused(path, "the text does not start with ked's marker line", "report this as a bug"));

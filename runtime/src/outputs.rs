@@ -1,5 +1,5 @@
 //! Outputs of a run: CSV tables (among them `strain_field.csv`, the strain along every link),
-//! SVG plots (through [`crate::plot`]), the animation `mechanism.svg`, the VTK series when
+//! SVG plots (through `plot`), the animation `mechanism.svg`, the VTK series when
 //! asked, `summary.json` and `report.md`, written into a temporary directory that replaces
 //! the target only when everything is written.
 
@@ -8,15 +8,15 @@ use std::path::Path;
 
 use crate::simulate::{RunResult, System};
 
-/// The peak strains of a run (results, [`crate::link_field`]) and what the report says besides
-/// them ([`crate::report`]), here too where the outputs are written.
+/// The peak strains of a run (results, `link_field`) and what the report says besides
+/// them (`report`), here too where the outputs are written.
 pub use crate::link_field::{peaks, strain_peaks, StrainPeaks};
 /// The output directory: see [`crate::output_dir`] (manifest, refusal of foreign directories).
 pub use crate::output_dir::AtomicDir;
 pub use crate::report::RunInfo;
 
 /// `strains.csv`: long format, every sample of the steady revolution, microstrain.
-pub fn strains_csv(sys: &System, result: &RunResult) -> String {
+pub(crate) fn strains_csv(sys: &System, result: &RunResult) -> String {
     let mut out = String::from("crank_deg,link,bending_ustrain,axial_ustrain\n");
     for s in sorted(result) {
         for (link, (b, a)) in sys.model.links.iter().zip(&s.strains) {
@@ -27,7 +27,7 @@ pub fn strains_csv(sys: &System, result: &RunResult) -> String {
 }
 
 /// `joints.csv`: rigid and deformed coordinates of the moving joints (Tables III–IV), m.
-pub fn joints_csv(sys: &System, result: &RunResult) -> String {
+pub(crate) fn joints_csv(sys: &System, result: &RunResult) -> String {
     let mut out = String::from("crank_deg,joint,rigid_x_m,rigid_y_m,deformed_x_m,deformed_y_m\n");
     for s in sorted(result) {
         for ((name, _), (rigid, d)) in sys.model.joints.iter().zip(&s.joints) {
@@ -47,7 +47,7 @@ pub fn joints_csv(sys: &System, result: &RunResult) -> String {
 }
 
 /// `dofs.csv`: every global DOF (Table V): translations in m, slopes in rad, w'' in 1/m.
-pub fn dofs_csv(sys: &System, result: &RunResult) -> String {
+pub(crate) fn dofs_csv(sys: &System, result: &RunResult) -> String {
     let mut out = format!("crank_deg,{}\n", sys.model.labels.join(","));
     for s in sorted(result) {
         let vals: Vec<String> = s.dofs.iter().map(|v| v.to_string()).collect();
@@ -58,7 +58,7 @@ pub fn dofs_csv(sys: &System, result: &RunResult) -> String {
 
 /// `crank.csv`: rigid and actual crank angle (Table VI): the actual angle adds the crank's
 /// elastic root slope when the drive leaves it free.
-pub fn crank_csv(sys: &System, result: &RunResult) -> String {
+pub(crate) fn crank_csv(sys: &System, result: &RunResult) -> String {
     let mut out = String::from("crank_deg_rigid,crank_deg_actual\n");
     for s in sorted(result) {
         let slope = sys.model.drive_dof.map_or(0.0, |d| s.dofs[d]);
@@ -132,7 +132,7 @@ pub fn summary_json(sys: &System, result: &RunResult, info: &RunInfo) -> serde_j
 pub const VTK_MAX_STEPS: usize = 360;
 
 /// What a run draws besides its tables: the magnification of the animation (`None`: see
-/// [`crate::mechanism_svg::default_magnify`]) and whether to write the VTK series.
+/// `default_magnify`) and whether to write the VTK series.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Visuals {
     pub magnify: Option<f64>,

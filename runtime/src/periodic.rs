@@ -459,7 +459,7 @@ fn mode_of(map: &PeriodMap, sys: &mut System, mu: Complex<f64>) -> Result<Mode, 
 
 /// The Floquet analysis of a scene's own model at its own speed: the period map of its
 /// integrator (Newmark's average acceleration at the scene's step for the Runge–Kutta pair).
-pub fn floquet_of_scene(scene: &Scene, sys: &mut System) -> Result<(Floquet, &'static str), PeriodicError> {
+pub(crate) fn floquet_of_scene(scene: &Scene, sys: &mut System) -> Result<(Floquet, &'static str), PeriodicError> {
     let (params, name) = match scheme(&scene.integrator) {
         Some(p) => (p, "the scene's integrator"),
         None => (AlphaParameters::average_acceleration(), "Newmark average acceleration at the scene's step"),
@@ -536,7 +536,7 @@ pub fn summary(method: SteadyStateMethod, shooting: Option<&ShootingReport>, flo
 }
 
 /// Warnings from the multipliers: instability and near resonance.
-pub fn floquet_warnings(floquet: &Floquet, rpm: f64) -> Vec<String> {
+pub(crate) fn floquet_warnings(floquet: &Floquet, rpm: f64) -> Vec<String> {
     let mut w = Vec::new();
     let mode = floquet.dominant.as_ref().map_or(String::new(), |d| format!(" ({})", d.describe()));
     if floquet.unstable > 0 {
@@ -732,7 +732,7 @@ fn sample_revolution(
             PeriodicError::Run(RunError::Diverged {
                 crank_deg: 360.0 * state.t / period,
                 time: state.t,
-                what,
+                what: what.to_string(),
                 integrator: String::new(),
                 step_deg: f64::NAN,
             })
@@ -801,20 +801,41 @@ pub struct StabilityRow {
     pub floquet: Floquet,
 }
 
+/// Why a stability map has no result.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StabilityError {
+    /// The model at one of the speeds could not be built or analysed.
+    #[error("at {rpm} rpm: {error}")]
+    At { rpm: f64, error: PeriodicError },
+    /// The worker threads could not be started.
+    #[error("cannot start the worker threads: {0}")]
+    Threads(String),
+}
+
+/// A speed range that is not `FROM:TO:N` with 0 < FROM < TO and 2 ≤ N ≤ 100000.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("--rpm {text}: expected FROM:TO:N with 0 < FROM < TO and N >= 2 (e.g. 50:600:111)")]
+pub struct RpmRangeError {
+    /// The range as given.
+    pub text: String,
+}
+
 /// The Floquet analysis of `scene` at a constant crank speed of `rpm`.
-pub fn stability_at(scene: &Scene, rpm: f64) -> Result<StabilityRow, String> {
+pub fn stability_at(scene: &Scene, rpm: f64) -> Result<StabilityRow, StabilityError> {
     let mut s = scene.clone();
     s.drive.speed = Quantity(rpm * PI / 30.0);
     s.drive.profile = crate::scene::DriveProfile::Constant;
     s.drive.ramp_time = None;
-    let mut sys = System::new(&s).map_err(|e| format!("at {rpm} rpm: {e}"))?;
-    let (floquet, _) = floquet_of_scene(&s, &mut sys).map_err(|e| format!("at {rpm} rpm: {e}"))?;
+    let at = |error: PeriodicError| StabilityError::At { rpm, error };
+    let mut sys = System::new(&s).map_err(|e| at(e.into()))?;
+    let (floquet, _) = floquet_of_scene(&s, &mut sys).map_err(at)?;
     Ok(StabilityRow { rpm, floquet })
 }
 
 /// Parses `FROM:TO:N` (rpm): N ≥ 2 speeds evenly from FROM to TO, 0 < FROM < TO.
-pub fn parse_rpm_range(text: &str) -> Result<Vec<f64>, String> {
-    let bad = || format!("--rpm {text}: expected FROM:TO:N with 0 < FROM < TO and N >= 2 (e.g. 50:600:111)");
+pub fn parse_rpm_range(text: &str) -> Result<Vec<f64>, RpmRangeError> {
+    let bad = || RpmRangeError { text: text.to_string() };
     let parts: Vec<&str> = text.split(':').collect();
     let [from, to, count] = parts[..] else { return Err(bad()) };
     let (from, to): (f64, f64) = (from.trim().parse().map_err(|_| bad())?, to.trim().parse().map_err(|_| bad())?);
@@ -826,13 +847,13 @@ pub fn parse_rpm_range(text: &str) -> Result<Vec<f64>, String> {
 }
 
 /// The stability map over `rpms`, in parallel (`threads`, default one per core).
-pub fn stability(scene: &Scene, rpms: &[f64], threads: Option<usize>, progress: &dyn crate::progress::Progress) -> Result<Vec<StabilityRow>, String> {
+pub fn stability(scene: &Scene, rpms: &[f64], threads: Option<usize>, progress: &dyn crate::progress::Progress) -> Result<Vec<StabilityRow>, StabilityError> {
     use rayon::prelude::*;
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(t) = threads {
         pool = pool.num_threads(t.max(1));
     }
-    let pool = pool.build().map_err(|e| e.to_string())?;
+    let pool = pool.build().map_err(|e| StabilityError::Threads(e.to_string()))?;
     progress.set_length(rpms.len() as u64);
     pool.install(|| {
         rpms.par_iter()
@@ -846,7 +867,7 @@ pub fn stability(scene: &Scene, rpms: &[f64], threads: Option<usize>, progress: 
 }
 
 /// `stability.csv`.
-pub fn stability_csv(rows: &[StabilityRow]) -> String {
+pub(crate) fn stability_csv(rows: &[StabilityRow]) -> String {
     use std::fmt::Write as _;
     let mut out = String::from(
         "rpm,spectral_radius,unstable_multipliers,dominant_re,dominant_im,dominant_link,dominant_natural_mode,dominant_natural_hz,distance_to_one\n",
@@ -880,7 +901,7 @@ pub fn stability_csv(rows: &[StabilityRow]) -> String {
 }
 
 /// `stability.svg`: the spectral radius against speed, the unstable speeds shaded.
-pub fn stability_svg(rows: &[StabilityRow], title: &str) -> String {
+pub(crate) fn stability_svg(rows: &[StabilityRow], title: &str) -> String {
     use crate::plot::{Figure, Panel, Scale, Series, Stroke};
     let (from, to) = (rows.first().map_or(0.0, |r| r.rpm), rows.last().map_or(1.0, |r| r.rpm));
     let radii: Vec<f64> = rows.iter().map(|r| r.floquet.spectral_radius).collect();

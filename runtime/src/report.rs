@@ -89,11 +89,6 @@ fn strain_at(result: &RunResult, link: usize, crank_deg: f64) -> f64 {
         .map_or(f64::NAN, |s| s.strains[link].0 * 1e6)
 }
 
-/// `report.md`.
-pub fn report_md(sys: &System, result: &RunResult, info: &RunInfo) -> String {
-    report_md_with(sys, result, info, None)
-}
-
 /// `report.md`, with the peak strains over each link's stations when given.
 pub fn report_md_with(sys: &System, result: &RunResult, info: &RunInfo, along: Option<&[crate::link_field::LinkPeaks]>) -> String {
     let scene = info.scene;

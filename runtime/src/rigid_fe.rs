@@ -17,7 +17,7 @@
 //! −F₁R_y + F₂Rₓ + F₃ − F₄H_y + F₅Hₓ − F₆ = I_G θ̈ − ET                  (4.9)
 //! ```
 //!
-//! that is [d](f) = (e) (4.10), with ET = 0 (no external moment). Point masses at a link's
+//! that is \[d](f) = (e) (4.10), with ET = 0 (no external moment). Point masses at a link's
 //! ends (the coupler's bearings) belong to the link's end elements; they move G off the
 //! element's middle, which is the thesis' "variable cross-sectional element" (R ≠ H).
 //!
@@ -25,11 +25,11 @@
 //!
 //! The moving links form one chain M → A → B → Q of n = 3N elements (N per link; the rocker
 //! is traversed from B to Q) and 3N + 1 nodes, with one unknown triple (Fₓ, F_y, M) per node:
-//! K = 3n + 3 unknowns (4.14). Element e's connectivity [a]ₑ (6 × K) picks the triples of its
+//! K = 3n + 3 unknowns (4.14). Element e's connectivity \[a]ₑ (6 × K) picks the triples of its
 //! nodes e and e + 1, so that neighbouring elements share one triple, and
-//! [D] = diag([d]ₑ)·[a] is L × K with L = 3n rows (4.12). The boundary conditions free the pin
-//! moments at A, B and Q (their M columns are removed), leaving the input torque at M: [D] is
-//! then square (L × L) and (F) = [D]⁻¹(E) (4.16). The thesis prints [a] as the 6 × 6 identity
+//! \[D] = diag(\[d]ₑ)·\[a] is L × K with L = 3n rows (4.12). The boundary conditions free the pin
+//! moments at A, B and Q (their M columns are removed), leaving the input torque at M: \[D] is
+//! then square (L × L) and (F) = \[D]⁻¹(E) (4.16). The thesis prints \[a] as the 6 × 6 identity
 //! (4.15), which is the connectivity of a single element only (see the errata).
 //!
 //! # Conventions of the results
@@ -51,7 +51,7 @@ use nalgebra::{DMatrix, DVector, SMatrix};
 use crate::inverse_dynamics::{FourBarLoads, LinkMass, Load};
 use crate::kinematics::{cross, CrankState, FourBar, LinkState, Mechanism, Vec2, DEAD_CENTRE_TOL};
 
-/// The largest number of elements per link accepted: [D] is solved dense, 9N × 9N.
+/// The largest number of elements per link accepted: \[D] is solved dense, 9N × 9N.
 pub const MAX_ELEMENTS_PER_LINK: usize = 32;
 
 /// Why the element system could not be solved.
@@ -61,7 +61,7 @@ pub enum RigidFeError {
     /// N outside 1..=[`MAX_ELEMENTS_PER_LINK`].
     #[error("elements per link must be 1 to {MAX_ELEMENTS_PER_LINK}, not {0}")]
     ElementCount(usize),
-    /// [D] is singular: the linkage is at (or within [`DEAD_CENTRE_TOL`] of) a dead centre.
+    /// \[D] is singular: the linkage is at (or within [`DEAD_CENTRE_TOL`] of) a dead centre.
     #[error("[D] is singular at crank angle {crank_angle_deg:.6}° (|sin μ| = {sin_mu:e}): a dead centre")]
     Singular {
         /// Crank link angle, degrees.
@@ -72,6 +72,15 @@ pub enum RigidFeError {
     /// The kinematics failed.
     #[error("kinematics: {0}")]
     Kinematics(String),
+    /// A scene that is not a four-bar ([`model_of_scene`]).
+    #[error("ked forces needs a four-bar scene (mechanism.type = \"fourbar\")")]
+    NotFourBar,
+    /// A lumped mass at a joint other than the coupler's ends A and B.
+    #[error("lumped mass at unknown joint {0}")]
+    MassJoint(String),
+    /// A file of `output_files` could not be written (into memory).
+    #[error("cannot write {file}: {message}")]
+    Output { file: &'static str, message: String },
 }
 
 /// The model: N elements per link, the links' masses, gravity.
@@ -127,7 +136,7 @@ fn element_mass(mass: &LinkMass, length: f64, lo: f64, hi: f64, last: bool, firs
 }
 
 /// The element's geometric matrix [d] (eq 4.10) for R = G − Xᵢ and H = X_k − G.
-pub fn element_matrix(r: Vec2, h: Vec2) -> SMatrix<f64, 3, 6> {
+pub(crate) fn element_matrix(r: Vec2, h: Vec2) -> SMatrix<f64, 3, 6> {
     SMatrix::<f64, 3, 6>::from_row_slice(&[
         -1.0, 0.0, 0.0, 1.0, 0.0, 0.0, //
         0.0, -1.0, 0.0, 0.0, 1.0, 0.0, //
@@ -147,11 +156,11 @@ fn element_span(e: usize, n: usize, lengths: [f64; 3]) -> (usize, f64, f64) {
     }
 }
 
-/// The assembled system of eq 4.16: [D] (L × L, after the boundary conditions), (E), and for
-/// each column of [D] the (node, component 0/1/2) of the triple entry it multiplies.
+/// The assembled system of eq 4.16: \[D] (L × L, after the boundary conditions), (E), and for
+/// each column of \[D] the (node, component 0/1/2) of the triple entry it multiplies.
 pub type Assembled = (DMatrix<f64>, DVector<f64>, Vec<(usize, usize)>);
 
-/// [D] and (E) for the links in their current motion (see [`Assembled`]).
+/// \[D] and (E) for the links in their current motion (see [`Assembled`]).
 pub fn assemble(links: &[LinkState; 3], model: &RigidFeModel) -> Result<Assembled, RigidFeError> {
     let n = model.elements_per_link;
     if n == 0 || n > MAX_ELEMENTS_PER_LINK {
@@ -298,7 +307,7 @@ impl RigidFeSolution {
 /// The link masses and gravity of a four-bar scene, for [`RigidFeModel`]: μ = ρ·width·depth per
 /// link (with the link's own section where it has one), the lumped masses at A and B on the
 /// coupler's ends (the thesis' bearings, Ch. IX), gravity from `effects.gravity`.
-pub fn model_of_scene(scene: &crate::scene::Scene, elements_per_link: usize) -> Result<(FourBar, RigidFeModel), String> {
+pub fn model_of_scene(scene: &crate::scene::Scene, elements_per_link: usize) -> Result<(FourBar, RigidFeModel), RigidFeError> {
     use crate::kinematics::{Branch, FourBarLengths, Ground};
     use crate::scene::{BranchSpec, MechanismSpec};
     let MechanismSpec::Fourbar {
@@ -309,7 +318,7 @@ pub fn model_of_scene(scene: &crate::scene::Scene, elements_per_link: usize) -> 
         branch,
     } = &scene.mechanism
     else {
-        return Err("ked forces needs a four-bar scene (mechanism.type = \"fourbar\")".into());
+        return Err(RigidFeError::NotFourBar);
     };
     let lengths = FourBarLengths {
         ground: ground.0,
@@ -321,7 +330,7 @@ pub fn model_of_scene(scene: &crate::scene::Scene, elements_per_link: usize) -> 
         BranchSpec::Open => Branch::Open,
         BranchSpec::Crossed => Branch::Crossed,
     };
-    let fourbar = FourBar::new(Ground::default(), lengths, branch).map_err(|e| e.to_string())?;
+    let fourbar = FourBar::new(Ground::default(), lengths, branch).map_err(|e| RigidFeError::Kinematics(e.to_string()))?;
     let mut masses = [LinkMass::default(); 3];
     for (k, name) in ["input", "coupler", "output"].iter().enumerate() {
         let spec = scene.links.get(*name).cloned().unwrap_or_default();
@@ -339,7 +348,7 @@ pub fn model_of_scene(scene: &crate::scene::Scene, elements_per_link: usize) -> 
             match lm.joint.as_str() {
                 "A" => masses[1].start_mass += m,
                 "B" => masses[1].end_mass += m,
-                other => return Err(format!("lumped mass at unknown joint {other}")),
+                other => return Err(RigidFeError::MassJoint(other.to_string())),
             }
         }
     }
@@ -376,7 +385,7 @@ const LINK_NAMES: [&str; 3] = ["crank", "coupler", "rocker"];
 /// [`crate::inverse_dynamics::write_forces_csv`]), `nodes.csv` (every node's section load and
 /// thesis triple), `torque.svg` and one SVG per link with Fₓ, F_y and M at each of its nodes
 /// through the turn (the thesis' Figs 12–14 are its centre node for even N).
-pub fn output_files(turn: &[TurnSample]) -> Result<Vec<(String, Vec<u8>)>, String> {
+pub(crate) fn output_files(turn: &[TurnSample]) -> Result<Vec<(String, Vec<u8>)>, RigidFeError> {
     use crate::inverse_dynamics::{write_forces_csv, ForceRow};
     use crate::plot::{Figure, Panel, Series};
     let rows: Vec<ForceRow> = turn
@@ -387,7 +396,10 @@ pub fn output_files(turn: &[TurnSample]) -> Result<Vec<(String, Vec<u8>)>, Strin
         })
         .collect();
     let mut forces = Vec::new();
-    write_forces_csv(&mut forces, &rows).map_err(|e| e.to_string())?;
+    write_forces_csv(&mut forces, &rows).map_err(|e| RigidFeError::Output {
+        file: "forces.csv",
+        message: e.to_string(),
+    })?;
     let mut nodes = String::from("crank_angle_deg,link,node,xi_m,x_m,y_m,Fx_N,Fy_N,M_N_m,thesis_Fx_N,thesis_Fy_N,thesis_M_N_m\n");
     for (crank, links, sol) in turn {
         for link in 0..3 {
@@ -457,9 +469,9 @@ pub fn write_forces(scene: &crate::scene::Scene, elements_per_link: usize, step_
     if elements_per_link == 0 || elements_per_link > MAX_ELEMENTS_PER_LINK {
         return Err(Error::Input(RigidFeError::ElementCount(elements_per_link).to_string()));
     }
-    let (fourbar, model) = model_of_scene(scene, elements_per_link).map_err(Error::Model)?;
+    let (fourbar, model) = model_of_scene(scene, elements_per_link).map_err(|e| Error::Model(e.to_string()))?;
     let turn = revolution(&fourbar, &model, scene.drive.speed.0, step_deg).map_err(|e| Error::Model(e.to_string()))?;
-    let files = output_files(&turn).map_err(Error::Model)?;
+    let files = output_files(&turn).map_err(|e| Error::Model(e.to_string()))?;
     let dir = crate::output_dir::AtomicDir::new(out)?;
     for (name, bytes) in &files {
         dir.write(name, bytes)?;

@@ -56,7 +56,7 @@ pub struct Quantity(pub f64);
 
 /// Parses `"7 in"`, `"10.3e6 psi"`, `"12"`: a number and an optional unit, into SI, without a
 /// dimension check (scene fields check theirs: [`crate::units::parse`]).
-pub fn parse_quantity(text: &str) -> Result<f64, String> {
+pub(crate) fn parse_quantity(text: &str) -> Result<f64, String> {
     crate::units::parse_unchecked(text)
 }
 
@@ -435,7 +435,7 @@ pub struct Effects {
     pub tangential: bool,
     #[serde(default = "yes")]
     pub lumped_masses: bool,
-    /// The terms in the rates of the rotation [T] that the thesis drops when it rotates the
+    /// The terms in the rates of the rotation \[T] that the thesis drops when it rotates the
     /// local equations to global axes (App. E); without them the global equations are not
     /// those of the local derivation.
     #[serde(default = "yes")]

@@ -73,19 +73,35 @@ pub enum RunError {
 /// [`crate::scene::Limits::deflection_fraction`], a warning), and the run stops as diverged.
 pub const DIVERGENCE_DEFLECTION: f64 = 1.0;
 
-/// Checks one state of a run; `Err` describes how it diverged.
-pub fn divergence(sys: &System, t: f64, x: &DVector<f64>, deflection_ratio: Option<f64>) -> Result<(), String> {
+/// How one state of a run diverged ([`divergence`]); [`RunError::Diverged`] carries its text.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Divergence {
+    /// A DOF that is not a finite number.
+    #[error("the DOF {label} is {value} at t = {time} s")]
+    NotFinite { label: String, value: f64, time: f64 },
+    /// An elastic deflection beyond [`DIVERGENCE_DEFLECTION`] of its link's length (`ratio`
+    /// rounded to 1e-3; NaN when it could not be computed).
+    #[error("an elastic deflection reaches {} times its link's length (bound {DIVERGENCE_DEFLECTION})", crate::short_number(*ratio))]
+    Deflection { ratio: f64 },
+}
+
+/// Checks one state of a run; `Err` says how it diverged.
+pub fn divergence(sys: &System, t: f64, x: &DVector<f64>, deflection_ratio: Option<f64>) -> Result<(), Divergence> {
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
         let full = sys.reduction.as_ref().map_or(i, |r| r.independent.get(i).copied().unwrap_or(i));
         let label = sys.model.labels.get(full).map_or("?", |s| s.as_str());
-        return Err(format!("the DOF {label} is {} at t = {t} s", x[i]));
+        return Err(Divergence::NotFinite {
+            label: label.to_string(),
+            value: x[i],
+            time: t,
+        });
     }
     if let Some(r) = deflection_ratio {
         if r.is_nan() || r > DIVERGENCE_DEFLECTION {
-            return Err(format!(
-                "an elastic deflection reaches {} times its link's length (bound {DIVERGENCE_DEFLECTION})",
-                crate::short_number((r * 1e3).round() / 1e3)
-            ));
+            return Err(Divergence::Deflection {
+                ratio: (r * 1e3).round() / 1e3,
+            });
         }
     }
     Ok(())
@@ -221,7 +237,7 @@ impl System {
 
     /// Chooses the sparse (`true`) or the dense linear algebra for the implicit integrators,
     /// whatever the number of unknowns; the sparse one needs a model without eliminated
-    /// constraints (the elimination [T] is dense).
+    /// constraints (the elimination \[T] is dense).
     pub fn use_sparse(&mut self, sparse: bool) -> Result<(), RunError> {
         self.sparse = match (sparse, &self.reduction) {
             (false, _) => None,
@@ -287,7 +303,7 @@ impl System {
     }
 }
 
-/// A new choice of independent coordinates at one instant: the old elimination [T], Ṫ, T̈
+/// A new choice of independent coordinates at one instant: the old elimination \[T], Ṫ, T̈
 /// and the new independent DOFs (a subset of the physical DOFs).
 pub struct CoordinateChange {
     t: DMatrix<f64>,
@@ -441,8 +457,8 @@ impl ConditionReport {
 /// the drive's final speed.
 ///
 /// The check assembles without the frame-rate terms. They describe the same motion in
-/// global axes, where the rotating [T] makes the equations time-varying: their stiffness
-/// [T][M][T̈]ᵀ + [T][G][Ṫ]ᵀ adds +θ̇²[M] and so hides the centrifugal softening −θ̇²[M]
+/// global axes, where the rotating \[T] makes the equations time-varying: their stiffness
+/// \[T]\[M]\[T̈]ᵀ + \[T]\[G]\[Ṫ]ᵀ adds +θ̇²\[M] and so hides the centrifugal softening −θ̇²\[M]
 /// that decides stability, which is seen in the links' own turning axes (the thesis'
 /// assembly of the local K_D). Measured on Kane's beam at 6 rad/s (tests/scenes/spin-up-beam.toml):
 /// with them the lowest mode stays at 0.60 Hz, without them it is negative, and the run
@@ -554,7 +570,7 @@ pub fn run(scene: &Scene, sys: &mut System, integrator: &mut dyn Integrator, mut
         let mut samples = Vec::with_capacity(steps_per_rev);
         for step in 0..steps_per_rev {
             let s = sample(sys, &state)?;
-            divergence(sys, state.t, &state.x, Some(s.deflection_ratio)).map_err(|w| diverged(w, state.t, sys))?;
+            divergence(sys, state.t, &state.x, Some(s.deflection_ratio)).map_err(|w| diverged(w.to_string(), state.t, sys))?;
             samples.push(s);
             if sys.prepare_step(state.t, &mut state)? {
                 integrator.start(sys, &mut state).map_err(|e| fail(sys, state.t, rev, e))?;

@@ -40,7 +40,7 @@ use crate::modes::{Analyser, Variant};
 use crate::output_dir::AtomicDir;
 use crate::plot::{Figure, Panel, Scale, Series, Stroke};
 use crate::scene::{Axial, Scene};
-use crate::simulate::{run, System};
+use crate::simulate::{run, RunError, System};
 
 /// The targets of the strain error.
 pub const TARGETS: [f64; 2] = [1e-2, 1e-3];
@@ -242,7 +242,7 @@ impl Plan {
 
 /// The scene of one setting: the base scene with its discretisation and integrator replaced
 /// (per-link overrides of element and count are dropped; rigid links stay rigid).
-pub fn setting_scene(base: &Scene, d: &Discretisation, m: &Method) -> Scene {
+pub(crate) fn setting_scene(base: &Scene, d: &Discretisation, m: &Method) -> Scene {
     let mut s = base.clone();
     s.model.element = d.kind.name().to_string();
     s.model.elements_per_link = d.elements;
@@ -274,15 +274,24 @@ pub struct Run {
     pub strains: Vec<Vec<f64>>,
 }
 
+/// A failed run of `run_once`: the run's error, and whether the study's step budget of the
+/// adaptive method applied (its message then says so).
+#[derive(Debug, thiserror::Error)]
+#[error("{error}{}", if *rk_budget { format!(" [study budget: {RK_STEPS_PER_OUTPUT} steps per {RK_OUTPUT_DEG}° output step on average]") } else { String::new() })]
+pub struct RunOnceError {
+    pub error: RunError,
+    pub rk_budget: bool,
+}
+
 /// Runs a scene once, timing model set-up and the run.
-pub fn run_once(scene: &Scene, method: &Method) -> Result<Run, String> {
+pub(crate) fn run_once(scene: &Scene, method: &Method) -> Result<Run, RunOnceError> {
     let started = Instant::now();
-    let mut sys = System::new(scene).map_err(|e| e.to_string())?;
+    let mut sys = System::new(scene).map_err(|error| RunOnceError { error, rk_budget: false })?;
     let n = crate::integrators::Dynamics::dofs(&sys);
     let mut integ = method.integrator(n);
-    let r = run(scene, &mut sys, integ.as_mut(), |_, _| {}).map_err(|e| match method {
-        Method::RungeKutta { .. } => format!("{e} [study budget: {RK_STEPS_PER_OUTPUT} steps per {RK_OUTPUT_DEG}° output step on average]"),
-        _ => e.to_string(),
+    let r = run(scene, &mut sys, integ.as_mut(), |_, _| {}).map_err(|error| RunOnceError {
+        error,
+        rk_budget: matches!(method, Method::RungeKutta { .. }),
     })?;
     let wall_seconds = started.elapsed().as_secs_f64();
     Ok(Run {
@@ -346,7 +355,7 @@ pub struct Study {
 
 /// Largest difference over `run`'s samples from `reference`'s at the same crank angles,
 /// relative to the reference's peak, per link in `links`.
-pub fn strain_errors(run: &Run, reference: &Run, links: &[usize]) -> Result<Vec<f64>, String> {
+pub(crate) fn strain_errors(run: &Run, reference: &Run, links: &[usize]) -> Result<Vec<f64>, String> {
     let (n, nr) = (run.strains.len(), reference.strains.len());
     if n == 0 || nr % n != 0 {
         return Err(format!("the reference's {nr} samples per revolution are not a multiple of the run's {n}"));
@@ -498,11 +507,14 @@ pub fn study(base: &Scene, plan: Plan, threads: Option<usize>, progress: &dyn cr
         jobs.par_iter()
             .enumerate()
             .map(|(i, job)| {
+                // A point's outcome keeps the run's message (the study table shows it).
                 let out = match job {
-                    Job::Point(d, m, _) => run_once(&setting_scene(base, d, m), m).map(|r| vec![r]),
-                    Job::Reference(d) | Job::SpaceCheck(d) => run_once(&setting_scene(base, d, &newmark(step_ref)), &newmark(step_ref)).map(|r| vec![r]),
-                    Job::TimeCheck(d) => run_once(&setting_scene(base, d, &newmark(2.0 * step_ref)), &newmark(2.0 * step_ref)).map(|r| vec![r]),
-                };
+                    Job::Point(d, m, _) => run_once(&setting_scene(base, d, m), m),
+                    Job::Reference(d) | Job::SpaceCheck(d) => run_once(&setting_scene(base, d, &newmark(step_ref)), &newmark(step_ref)),
+                    Job::TimeCheck(d) => run_once(&setting_scene(base, d, &newmark(2.0 * step_ref)), &newmark(2.0 * step_ref)),
+                }
+                .map(|r| vec![r])
+                .map_err(|e| e.to_string());
                 progress.inc(1);
                 (i, out)
             })

@@ -95,7 +95,7 @@ pub fn chapter(equation: &str) -> (u32, String) {
 }
 
 /// The errata grouped by chapter, in the chapters' order and in file order within one.
-pub fn by_chapter(errata: &[(&'static str, Erratum)]) -> Vec<(String, Vec<Erratum>)> {
+pub(crate) fn by_chapter(errata: &[(&'static str, Erratum)]) -> Vec<(String, Vec<Erratum>)> {
     let mut groups: BTreeMap<(u32, String), Vec<Erratum>> = BTreeMap::new();
     for (_, e) in errata {
         groups.entry(chapter(&e.equation)).or_default().push(e.clone());

@@ -63,22 +63,25 @@ pub fn transient(sys: &mut System, integrator: &mut dyn Integrator, duration: f6
     let mut ls = crate::integrators::LinearSystem::zeros(n);
     for k in 0..=steps {
         let s = sample(sys, &state)?;
-        let mut what = crate::simulate::divergence(sys, state.t, &state.x, None).err().or_else(|| {
-            s.tip
-                .iter()
-                .zip(&bound)
-                .zip(&sys.model.links)
-                .find(|((w, b), _)| !w.is_finite() || w.abs() > **b)
-                .map(|((w, _), l)| {
-                    format!(
-                        "the tip deflection of the {} reaches {} m, beyond {} times its length {} m",
-                        l.name,
-                        crate::short_number(*w),
-                        crate::simulate::DIVERGENCE_DEFLECTION,
-                        crate::short_number(l.length)
-                    )
-                })
-        });
+        let mut what = crate::simulate::divergence(sys, state.t, &state.x, None)
+            .err()
+            .map(|d| d.to_string())
+            .or_else(|| {
+                s.tip
+                    .iter()
+                    .zip(&bound)
+                    .zip(&sys.model.links)
+                    .find(|((w, b), _)| !w.is_finite() || w.abs() > **b)
+                    .map(|((w, _), l)| {
+                        format!(
+                            "the tip deflection of the {} reaches {} m, beyond {} times its length {} m",
+                            l.name,
+                            crate::short_number(*w),
+                            crate::simulate::DIVERGENCE_DEFLECTION,
+                            crate::short_number(l.length)
+                        )
+                    })
+            });
         // At the final constant speed: the elastic energy must not grow geometrically.
         if what.is_none() && (s.rate.abs() - speed).abs() <= 1e-9 * speed {
             let energy = elastic_energy(sys, &state, &mut ls)?;

@@ -127,7 +127,8 @@ pub fn block_fn(element: &Element, block: &Block) -> (TokenStream, OpCount) {
     let doc = block_doc(element, &k, &derive_args, &origin);
     let doc_lines = doc
         .iter()
-        .map(|l| if l.is_empty() { String::new() } else { format!(" {l}") })
+        // The thesis' bracket notation ([T] X [T]^T) as text, not as rustdoc links.
+        .map(|l| if l.is_empty() { String::new() } else { format!(" {}", l.replace('[', "\\[")) })
         .map(|l| quote!(#[doc = #l]));
     let many = block.params.len() > 7;
     let allow = if many { quote!(#[allow(clippy::too_many_arguments)]) } else { quote!() };

@@ -12,7 +12,7 @@
 //! - Fig. 3: abscissa Δφ; ordinates a/d, b/d, c/d and the minimum transmission angle μ₁;
 //!   one curve per θ₃ at a fixed θ₁.
 //!
-//! A point is drawn only where [`super::solve_from`] returns a verified crank-rocker within
+//! A point is drawn only where `solve_from` returns a verified crank-rocker within
 //! the transmission bounds; elsewhere the curve has a gap. Each curve is traced by
 //! continuation (the previous point's solution is the next start), falling back to the
 //! default starts.
@@ -113,7 +113,7 @@ fn figure(title: String, points: &[ChartPoint], last_panel: (&str, fn(&Design) -
 
 /// Fig. 2 (Case Study I): one curve per μ₁ in `mu1s`, at the folded limit position `phi4`,
 /// and the balanced design (with optimisation), rad.
-pub fn case_one_chart(phi4: f64, mu1s: &[f64], bounds: TransmissionBounds) -> Chart {
+pub(crate) fn case_one_chart(phi4: f64, mu1s: &[f64], bounds: TransmissionBounds) -> Chart {
     let mut points = Vec::new();
     for &mu1 in mu1s {
         points.extend(trace(&format!("μ₁ = {:.0}°", mu1.to_degrees()), bounds, false, |dphi| {
@@ -144,7 +144,7 @@ pub fn case_one_chart(phi4: f64, mu1s: &[f64], bounds: TransmissionBounds) -> Ch
 
 /// Fig. 3 (Case Study II): one curve per θ₃ in `theta3s` at the crank limit position
 /// `theta1`, rad.
-pub fn case_two_chart(theta1: f64, theta3s: &[f64], bounds: TransmissionBounds) -> Chart {
+pub(crate) fn case_two_chart(theta1: f64, theta3s: &[f64], bounds: TransmissionBounds) -> Chart {
     let mut points = Vec::new();
     for &theta3 in theta3s {
         points.extend(trace(&format!("θ₃ = {:.0}°", theta3.to_degrees()), bounds, false, |dphi| {

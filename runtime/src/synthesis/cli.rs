@@ -150,7 +150,7 @@ pub fn run(args: &SynthArgs) -> Result<String, Error> {
             Some(t) => Scene::load(t)?,
             None => Scene::parse(scene_file::THESIS_TEMPLATE, "runtime/scenes/hossne-fourbar.toml")?,
         };
-        let text = scene_file::scene_text(&synthesis.designs[0], &request, &template).map_err(Error::Model)?;
+        let text = scene_file::scene_text(&synthesis.designs[0], &request, &template).map_err(|e| Error::Model(e.to_string()))?;
         // Check what we write before writing it: a failure is ked's, not the request's.
         Scene::parse(&text, &path.display().to_string()).map_err(|e| Error::Model(e.to_string()))?;
         // Never over a file ked did not write, nor the template, nor through a link.

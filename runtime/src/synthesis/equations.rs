@@ -28,7 +28,7 @@ pub trait System {
 /// Distance from the crank pivot M to the rocker pin B when the rocker's interior angle at Q
 /// is φ (law of cosines in the triangle M Q B, d = 1): L(φ) = √(c² + 1 − 2c cos φ).
 /// It is a + b at the extended dead centre (configuration II) and b − a at the folded one (IV).
-pub fn pin_distance(c: f64, phi: f64) -> f64 {
+pub(crate) fn pin_distance(c: f64, phi: f64) -> f64 {
     (c * c + 1.0 - 2.0 * c * phi.cos()).max(0.0).sqrt()
 }
 

@@ -93,7 +93,7 @@ impl Configurations {
 
 /// The crank-rocker with rocker c (d = 1) whose limit positions are φ₄ and φ₄ + Δφ: from
 /// triangles II and IV, a + b = L(φ₂), b − a = L(φ₄) ([`super::equations::pin_distance`]).
-pub fn case_one_family(oscillation: f64, phi4: f64, c: f64) -> Option<Configurations> {
+pub(crate) fn case_one_family(oscillation: f64, phi4: f64, c: f64) -> Option<Configurations> {
     let l2 = super::equations::pin_distance(c, phi4 + oscillation);
     let l4 = super::equations::pin_distance(c, phi4);
     Configurations::of(0.5 * (l2 - l4), 0.5 * (l2 + l4), c)
@@ -146,7 +146,7 @@ pub fn case_one_roots(oscillation: f64, phi4: f64, mu1: f64) -> Vec<Configuratio
 }
 
 /// The least and largest μ₁ of the family (over the sampled c), with the designs.
-pub fn case_one_mu1_range(oscillation: f64, phi4: f64) -> Option<(Configurations, Configurations)> {
+pub(crate) fn case_one_mu1_range(oscillation: f64, phi4: f64) -> Option<(Configurations, Configurations)> {
     let designs: Vec<Configurations> = rocker_grid().filter_map(|c| case_one_family(oscillation, phi4, c)).collect();
     let lo = designs.iter().copied().min_by(|p, q| p.mu[0].total_cmp(&q.mu[0]))?;
     let hi = designs.iter().copied().max_by(|p, q| p.mu[0].total_cmp(&q.mu[0]))?;
@@ -154,7 +154,7 @@ pub fn case_one_mu1_range(oscillation: f64, phi4: f64) -> Option<(Configurations
 }
 
 /// The balanced designs (μ₁ + μ₃ = π) of the Case I family.
-pub fn case_one_balanced(oscillation: f64, phi4: f64) -> Vec<Configurations> {
+pub(crate) fn case_one_balanced(oscillation: f64, phi4: f64) -> Vec<Configurations> {
     roots(rocker_grid(), |c| {
         case_one_family(oscillation, phi4, c).map(|k| (super::equations::balance(k.a, k.b, k.c), k))
     })
@@ -191,7 +191,7 @@ pub struct CaseTwoClosedForm {
 /// with one root φ₂ in (0, π). Then φ₄ = φ₂ − Δφ, μ₂ = π − θ₁ − φ₂, μ₄ = π − θ₃ − φ₄,
 /// c = sin θ₁ / sin μ₂, a + b = c sin φ₂ / sin θ₁, b − a = c sin φ₄ / sin θ₃. `None` when the
 /// equation degenerates (numerator and denominator both vanish: θ₃ − θ₁ = Δφ, where μ₂ = 0).
-pub fn case_two_closed_form(oscillation: f64, theta1: f64, theta3: f64) -> Option<CaseTwoClosedForm> {
+pub(crate) fn case_two_closed_form(oscillation: f64, theta1: f64, theta3: f64) -> Option<CaseTwoClosedForm> {
     let t3p = theta3 - oscillation;
     let num = theta1.sin() * (theta3.sin() - t3p.sin());
     let den = theta1.sin() * t3p.cos() - theta3.sin() * theta1.cos();

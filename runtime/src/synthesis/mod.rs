@@ -423,7 +423,7 @@ fn solved_angles(names: &[&str], x: &[f64], k: &Configurations) -> Vec<(String, 
 /// Solves `request` from one starting point and checks the result (see the module docs).
 ///
 /// An optimised Case II is a search ([`Request::optimise`]): it ignores `start`.
-pub fn solve_from(request: &Request, start: &[f64]) -> Result<Design, SynthesisError> {
+pub(crate) fn solve_from(request: &Request, start: &[f64]) -> Result<Design, SynthesisError> {
     request.check()?;
     if let (Case::Two { .. }, true) = (request.case, request.optimise) {
         return optimise_case_two(request);

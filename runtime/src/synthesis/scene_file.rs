@@ -17,7 +17,12 @@ use super::{Case, Design, Request};
 pub const THESIS_TEMPLATE: &str = include_str!("../../scenes/hossne-fourbar.toml");
 
 /// The scene text for `design`, solved for `request`, on `template`.
-pub fn scene_text(design: &Design, request: &Request, template: &Scene) -> Result<String, String> {
+/// The synthesised scene could not be written as TOML.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write the scene: {0}")]
+pub struct SceneTextError(#[from] toml::ser::Error);
+
+pub(crate) fn scene_text(design: &Design, request: &Request, template: &Scene) -> Result<String, SceneTextError> {
     let mut scene = template.clone();
     let l = design.lengths;
     scene.mechanism = MechanismSpec::Fourbar {
@@ -48,7 +53,7 @@ pub fn scene_text(design: &Design, request: &Request, template: &Scene) -> Resul
         ),
     };
     scene.title = format!("Crank-rocker synthesised by ked synth: {case}");
-    let body = toml::to_string(&scene).map_err(|e| format!("cannot write the scene: {e}"))?;
+    let body = toml::to_string(&scene)?;
     let mut out = String::new();
     let _ = writeln!(out, "# Written by `ked synth`: {case}.");
     let _ = writeln!(

@@ -58,7 +58,7 @@ fn angle_gap(p: f64, q: f64) -> f64 {
 }
 
 /// Checks `k` (d = 1) scaled by `ground` against Grashof and the kinematics.
-pub fn verify(k: &Configurations, ground: f64) -> Result<Verification, SynthesisError> {
+pub(crate) fn verify(k: &Configurations, ground: f64) -> Result<Verification, SynthesisError> {
     let lengths = FourBarLengths {
         ground,
         crank: k.a * ground,

@@ -1,6 +1,6 @@
 //! The scene tables of a general linkage: `[[link]]`, `[[joint]]`, `[[drive]]`, `[[mass]]`
 //! (format in `docs/linkages.md`). Names for everything, a unit on every value, checked
-//! against the field's dimension by [`crate::units`], one table per link for its section and
+//! against the field's dimension by `units`, one table per link for its section and
 //! effects.
 //!
 //! A file in this format is not (yet) a `ked run` scene: `ked kinematics` reads it.

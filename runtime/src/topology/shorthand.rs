@@ -230,7 +230,7 @@ pub fn expand(scene: &Scene) -> Result<Linkage, String> {
 /// the links' ends) and a slider block of `slider_mass`, for the generic inverse dynamics of a
 /// configuration the closed form computed (no section: the beams carry μ as their density
 /// over a unit section).
-pub fn slider_crank_linkage(mechanism: &SliderCrank, masses: &[crate::inverse_dynamics::LinkMass; 2], slider_mass: f64, gravity: Vec2) -> Linkage {
+pub(crate) fn slider_crank_linkage(mechanism: &SliderCrank, masses: &[crate::inverse_dynamics::LinkMass; 2], slider_mass: f64, gravity: Vec2) -> Linkage {
     let l = mechanism.lengths();
     let g = mechanism.ground();
     let unit_section = |mu: f64| Section {
