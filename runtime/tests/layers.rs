@@ -283,10 +283,15 @@ fn every_module_has_a_layer() {
     let lib = std::fs::read_to_string(src().join("lib.rs")).unwrap();
     let declared: Vec<&str> = lib
         .lines()
-        .filter_map(|l| l.trim().strip_prefix("pub mod ").or_else(|| l.trim().strip_prefix("mod ")))
+        .filter_map(|l| {
+            let l = l.trim();
+            l.strip_prefix("pub mod ")
+                .or_else(|| l.strip_prefix("pub(crate) mod "))
+                .or_else(|| l.strip_prefix("mod "))
+        })
         .map(|l| l.trim_end_matches(';'))
         .collect();
-    assert!(declared.len() > 10, "lib.rs declares its modules as `pub mod name;`");
+    assert!(declared.len() > 10, "lib.rs declares its modules as `pub mod name;` or `pub(crate) mod name;`");
     let missing: Vec<&&str> = declared.iter().filter(|m| layer_of(m).is_none()).collect();
     assert!(
         missing.is_empty(),
