@@ -117,7 +117,7 @@ impl Effect {
 /// strain effect on, an assembly includes one evaluation of the internal force and its
 /// tangent (what each Newton iteration adds; the iterations and factorisations they take
 /// are in the run-time column of [`contributions`]).
-pub fn assembly_time(sys: &System, terms: &Terms, configs: usize, batches: usize) -> Result<f64, RunError> {
+pub(crate) fn assembly_time(sys: &System, terms: &Terms, configs: usize, batches: usize) -> Result<f64, RunError> {
     let period = std::f64::consts::TAU / sys.drive.speed().abs();
     let states: Vec<Vec<LinkState>> = (0..configs)
         .map(|i| {
@@ -160,7 +160,7 @@ pub fn median(v: &mut [f64]) -> f64 {
 /// The assembly time that `on` adds over `off`, seconds per assembly: the two are timed in
 /// alternating passes, so that drifts of the machine's speed fall on both, and the median of
 /// the paired differences is returned.
-pub fn assembly_cost(sys: &System, on: &Terms, off: &Terms, configs: usize, batches: usize) -> Result<f64, RunError> {
+pub(crate) fn assembly_cost(sys: &System, on: &Terms, off: &Terms, configs: usize, batches: usize) -> Result<f64, RunError> {
     let mut diffs: Vec<f64> = (0..batches)
         .map(|_| Ok(assembly_time(sys, on, configs, 1)? - assembly_time(sys, off, configs, 1)?))
         .collect::<Result<_, RunError>>()?;
