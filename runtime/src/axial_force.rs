@@ -145,7 +145,10 @@ pub fn generic_axial(linkage: &Linkage, states: &[LinkState], masses: &[LinkMass
             first: [0.5 * mu * length * length + m.end_mass * length, 0.0],
             second: mu * length.powi(3) / 3.0 + m.end_mass * length * length,
             per_length: mu,
-            points: [([0.0, 0.0], m.start_mass), ([length, 0.0], m.end_mass)].into_iter().filter(|p| p.1 != 0.0).collect(),
+            points: [([0.0, 0.0], m.start_mass), ([length, 0.0], m.end_mass)]
+                .into_iter()
+                .filter(|p| p.1 != 0.0)
+                .collect(),
         };
     }
     let mut lk = linkage.clone();
@@ -164,7 +167,7 @@ pub fn generic_axial(linkage: &Linkage, states: &[LinkState], masses: &[LinkMass
 mod tests {
     use super::*;
     use crate::inverse_dynamics::section_load;
-    use crate::kinematics::{CrankState, Mechanism};
+    use crate::kinematics::CrankState;
     use crate::scene::Scene;
 
     const FOURBAR: &str = r#"
@@ -204,7 +207,9 @@ mod tests {
         for k in 0..24 {
             let crank = CrankState::new(0.3 + k as f64 * 0.26, 39.0 + k as f64, -500.0 + 40.0 * k as f64);
             let states = model.mechanism.solve(crank).unwrap();
-            let Some(mech @ AnyMechanism::FourBar(_)) = model.mechanism.closed() else { unreachable!() };
+            let Some(mech @ AnyMechanism::FourBar(_)) = model.mechanism.closed() else {
+                unreachable!()
+            };
             let loads = fourbar_loads(&[states[0], states[1], states[2]], &[masses[0], masses[1], masses[2]], g).unwrap();
             let p = axial_forces(mech, &states, &masses, g).unwrap();
             let scale = [loads.crank_pivot, loads.crank_pin, loads.rocker_pin, loads.rocker_pivot]

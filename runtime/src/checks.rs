@@ -138,7 +138,7 @@ pub fn spin_warnings(sys: &System, speed: f64) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::{AnyMechanism, Branch, FourBarLengths, Ground, DEAD_CENTRE_TOL};
+    use crate::kinematics::{AnyMechanism, Branch, FourBarLengths, Ground, Mechanism, DEAD_CENTRE_TOL};
     use crate::scene::Scene;
     use crate::simulate::RunError;
 

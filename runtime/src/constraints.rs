@@ -318,7 +318,7 @@ impl Reduction {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::{Drive, Mechanism};
+    use crate::kinematics::Drive;
     use crate::scene::Scene;
     use crate::simulate::System;
 

@@ -188,11 +188,17 @@ pub fn write_forces(scene: &crate::scene::Scene, out: &Path, step_deg: f64) -> R
     let model = |e: String| Error::Model(format!("{file}: {e}"));
     let mut turn = vec![solver.assemble(0.0).map_err(|e| model(e.to_string()))?];
     for i in 1..=steps {
-        let next = solver.advance(turn.last().expect("not empty"), period * i as f64 / steps as f64).map_err(|e| model(e.to_string()))?;
+        let next = solver
+            .advance(turn.last().expect("not empty"), period * i as f64 / steps as f64)
+            .map_err(|e| model(e.to_string()))?;
         turn.push(next);
     }
     let masses = body_masses(&linkage);
-    let all: Vec<Loads> = turn.iter().map(|c| loads(&solver, &masses, c)).collect::<Result<_, _>>().map_err(|e| model(e.to_string()))?;
+    let all: Vec<Loads> = turn
+        .iter()
+        .map(|c| loads(&solver, &masses, c))
+        .collect::<Result<_, _>>()
+        .map_err(|e| model(e.to_string()))?;
     let energy = |c: &Configuration| {
         let (k, v) = crate::linkage_dynamics::energy(&linkage, &masses, c);
         k + v

@@ -10,9 +10,10 @@
 //!
 //! # Why a table, and its error
 //!
-//! Measured on the five-bar example (`cargo test --release -p ked-runtime --lib motion`): a
-//! Newton solve from the previous configuration with its rates and the singularity check costs
-//! about 30 µs per configuration, the interpolation below under 1 µs; the integrators evaluate
+//! Measured on the five-bar example (`cargo test --release -p ked-runtime --lib motion`, on a
+//! loaded machine): a Newton solve from the previous configuration with its rates and the
+//! singularity check costs about 300 µs per configuration, the interpolation below 0.8 µs
+//! (the offset slider-crank: 195 against 0.6 µs); the integrators evaluate
 //! the model at times that are not the steps' (generalized-α, Runge–Kutta stages, shooting's
 //! replays), and a table serves any time without state. The table holds q, q̇, q̈ at N + 1
 //! equally spaced times over the period; between them q is the quintic Hermite polynomial
@@ -27,7 +28,7 @@
 //! Newton solution at the quarter, half and three-quarter point of every interval, and doubles
 //! N (from [`FIRST_INTERVALS`]) until the largest difference is within [`TABLE_TOL`] of each
 //! quantity's largest value over the turn (positions against the linkage's length scale). The
-//! measured error is kept ([`Tabulated::error`]) and reported by `ked run`.
+//! measured error is kept ([`Tabulated::error`]; the motion test prints it).
 //!
 //! The crank state a caller gives is read as a time: the general scene's run turns at the
 //! constant speed Ω of its common period T = 2π/|Ω| from the angle θ₀, so t = (θ − θ₀)/Ω; the
@@ -444,7 +445,13 @@ mod tests {
     /// The basis reproduces a quintic exactly, with its derivatives.
     #[test]
     fn the_quintic_hermite_basis_is_exact_on_quintics() {
-        let f = |x: f64| [1.0 - 2.0 * x + 0.5 * x.powi(3) + 0.3 * x.powi(5), -2.0 + 1.5 * x * x + 1.5 * x.powi(4), 3.0 * x + 6.0 * x.powi(3)];
+        let f = |x: f64| {
+            [
+                1.0 - 2.0 * x + 0.5 * x.powi(3) + 0.3 * x.powi(5),
+                -2.0 + 1.5 * x * x + 1.5 * x.powi(4),
+                3.0 * x + 6.0 * x.powi(3),
+            ]
+        };
         let (a, h) = (0.3, 0.7);
         let (p, q) = (f(a), f(a + h));
         let v = [p[0], h * p[1], h * h * p[2], q[0], h * q[1], h * h * q[2]];
@@ -506,11 +513,12 @@ mod tests {
     #[test]
     fn drives_without_a_common_period_are_refused_by_name() {
         let mut lk = example("five-bar-two-drives.toml");
+        let omega = 300.0 * std::f64::consts::PI / 30.0;
         lk.drives[1].law = DriveLaw::Constant {
             start_angle: 0.0,
-            speed: 300.0 * std::f64::consts::SQRT_2,
+            speed: omega * std::f64::consts::SQRT_2,
         };
-        let err = Tabulated::new(&lk, 0.0, 300.0).unwrap_err();
+        let err = Tabulated::new(&lk, 0.0, omega).unwrap_err();
         assert!(matches!(&err, MotionError::NotPeriodic { drive, .. } if drive == "right motor"), "{err}");
     }
 }

@@ -647,7 +647,10 @@ impl Scene {
     /// Parses and validates scene text; `file` names it in errors. A scene with `[[link]]`
     /// tables is a general linkage ([`Scene::parse_linkage`]).
     pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
-        if text.parse::<toml::Table>().is_ok_and(|t| t.contains_key("link") && !t.contains_key("mechanism")) {
+        if text
+            .parse::<toml::Table>()
+            .is_ok_and(|t| t.contains_key("link") && !t.contains_key("mechanism"))
+        {
             return Scene::parse_linkage(text, file);
         }
         let scene: Scene = toml::from_str(text).map_err(|e| syntax_error(text, file, e))?;
@@ -687,7 +690,10 @@ impl Scene {
                 "a linkage scene gives gravity once, as the top-level `gravity` (the rigid-body loads use it too)".into(),
             ));
         }
-        let first = raw.drive.first().ok_or_else(|| bad("drive".into(), "missing".into(), "a run needs at least one [[drive]]".into()))?;
+        let first = raw
+            .drive
+            .first()
+            .ok_or_else(|| bad("drive".into(), "missing".into(), "a run needs at least one [[drive]]".into()))?;
         let mut speeds = Vec::new();
         for (i, d) in raw.drive.iter().enumerate() {
             let field = |f: &str| format!("drive[{i}] '{}'.{f}", d.name);
@@ -713,7 +719,11 @@ impl Scene {
                 ));
             }
             if d.mode == DriveMode::Compliant && raw.drive.len() > 1 {
-                return Err(bad(field("mode"), "compliant".into(), "a compliant drive must be the linkage's only drive".into()));
+                return Err(bad(
+                    field("mode"),
+                    "compliant".into(),
+                    "a compliant drive must be the linkage's only drive".into(),
+                ));
             }
             speeds.push(w);
         }

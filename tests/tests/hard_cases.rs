@@ -203,7 +203,9 @@ fn near_toggle_and_dead_centre() {
     use ked_runtime::kinematics::{AnyMechanism, CrankState, KinematicsError, LinkState, Mechanism};
     let toggle = scene("near-toggle");
     let r = run_ok(&toggle);
-    let Some(&AnyMechanism::FourBar(fb)) = r.sys.model.mechanism.closed() else { unreachable!() };
+    let Some(&AnyMechanism::FourBar(fb)) = r.sys.model.mechanism.closed() else {
+        unreachable!()
+    };
     let mu = min_transmission_angle(&fb).unwrap().to_degrees();
     assert!(mu < 5.0 && mu > 3.9, "{mu}");
     let l = fb.lengths();
