@@ -12,7 +12,7 @@ use std::f64::consts::TAU;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use ked_runtime::assembly::Kind;
 use ked_runtime::integrators::{Dynamics, Integrator, Newmark, State};
-use ked_runtime::kinematics::{Drive, Mechanism};
+use ked_runtime::kinematics::Drive;
 use ked_runtime::scene::Scene;
 use ked_runtime::simulate::System;
 use nalgebra::{DMatrix, DVector};

@@ -21,7 +21,7 @@ use std::time::Instant;
 
 use ked_runtime::assembly::{Part, Scatter};
 use ked_runtime::integrators::{Dynamics, Integrator, LinearSystem, Newmark, State};
-use ked_runtime::kinematics::{Drive, Mechanism};
+use ked_runtime::kinematics::Drive;
 use ked_runtime::scene::Scene;
 use ked_runtime::simulate::System;
 use nalgebra::DVector;

@@ -240,11 +240,11 @@ impl Tabulated {
             let (first, last) = (&nodes[0], &nodes[intervals]);
             let mut gain = vec![0.0; width];
             let mut off: f64 = 0.0;
-            for i in 0..width {
+            for (i, g) in gain.iter_mut().enumerate() {
                 let d = last.q[i] - first.q[i];
                 if i % 3 == 2 {
-                    gain[i] = (d / std::f64::consts::TAU).round() * std::f64::consts::TAU;
-                    off = off.max(scale * (d - gain[i]).abs());
+                    *g = (d / std::f64::consts::TAU).round() * std::f64::consts::TAU;
+                    off = off.max(scale * (d - *g).abs());
                 } else {
                     off = off.max(d.abs());
                 }
@@ -257,8 +257,8 @@ impl Tabulated {
             let (mut qd, mut qdd) = (q.clone(), q.clone());
             for (k, c) in nodes.iter().enumerate() {
                 let (c, add) = if k == intervals { (first, 1.0) } else { (c, 0.0) };
-                for i in 0..width {
-                    q.push(c.q[i] + add * gain[i]);
+                for (i, g) in gain.iter().enumerate() {
+                    q.push(c.q[i] + add * g);
                     qd.push(c.qd[i]);
                     qdd.push(c.qdd[i]);
                 }

@@ -187,9 +187,18 @@ fn ked_run_modes_effects_and_forces_work_on_every_supported_example() {
             worst / scale
         );
         assert!(scale > 0.0 && worst < 1e-8 * scale, "{name}: power balance {worst:e} of {scale:e}: {stdout}");
-        for d in &["torque_N_m"] {
-            assert!(header.iter().any(|h| h.ends_with(d)), "{name}: {header:?}");
-        }
+        // A torque column for every drive, a force pair for every joint.
+        let linkage = ked_runtime::topology::shorthand::expand(&scene).unwrap();
+        assert_eq!(
+            header.iter().filter(|h| h.ends_with("_torque_N_m")).count(),
+            linkage.drives.len(),
+            "{name}: {header:?}"
+        );
+        assert_eq!(
+            header.iter().filter(|h| h.ends_with("_Fx_N")).count(),
+            linkage.joints.len(),
+            "{name}: {header:?}"
+        );
         std::fs::remove_dir_all(&out).unwrap();
     }
 }
@@ -289,11 +298,22 @@ fn a_general_scene_turns_through_the_common_period_of_its_drives() {
     // 300 and 200 rpm: three turns of the first, two of the second, in 0.6 s.
     let scene = Scene::parse(&text.replace("\"-300 rpm\"", "\"-200 rpm\""), "five-bar").unwrap();
     assert!((scene.drive.speed.0 - 100.0 * rpm).abs() < 1e-12 * 100.0 * rpm, "{}", scene.drive.speed.0 / rpm);
-    let err = Scene::parse(&text.replace("\"-300 rpm\"", "\"-424.26 rpm\""), "five-bar").unwrap_err().to_string();
-    assert!(err.contains("drive[1] 'right motor'.speed") && err.contains("incommensurate with drive 'left motor'"), "{err}");
-    // A table drive is the kinematics' only.
-    let err = Scene::parse(&text.replace("speed = \"-300 rpm\"", "profile = \"table\"\ntable = [[\"0 s\", \"0 deg\"], [\"1 s\", \"10 deg\"]]"), "five-bar")
+    let err = Scene::parse(&text.replace("\"-300 rpm\"", "\"-424.26 rpm\""), "five-bar")
         .unwrap_err()
         .to_string();
+    assert!(
+        err.contains("drive[1] 'right motor'.speed") && err.contains("incommensurate with drive 'left motor'"),
+        "{err}"
+    );
+    // A table drive is the kinematics' only.
+    let err = Scene::parse(
+        &text.replace(
+            "speed = \"-300 rpm\"",
+            "profile = \"table\"\ntable = [[\"0 s\", \"0 deg\"], [\"1 s\", \"10 deg\"]]",
+        ),
+        "five-bar",
+    )
+    .unwrap_err()
+    .to_string();
     assert!(err.contains("drive[1] 'right motor'.profile") && err.contains("constant-speed"), "{err}");
 }

@@ -12,7 +12,7 @@ use ked_codegen::matrix::Matrix;
 use ked_codegen::poly::{rat, Poly, Var};
 use ked_codegen::{derive, Element, ElementSpec};
 use ked_runtime::assembly::{Assembled, Terms};
-use ked_runtime::kinematics::{CrankState, Mechanism};
+use ked_runtime::kinematics::CrankState;
 use ked_runtime::scene::Scene;
 use ked_runtime::simulate::System;
 

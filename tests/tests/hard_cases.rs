@@ -580,7 +580,7 @@ impl ked_runtime::integrators::Dynamics for SpinUpBeam {
         self.sys.model.dofs
     }
     fn evaluate(&mut self, t: f64, out: &mut ked_runtime::integrators::LinearSystem) -> Result<(), ked_runtime::integrators::IntegratorError> {
-        use ked_runtime::kinematics::{Drive, Mechanism};
+        use ked_runtime::kinematics::Drive;
         let states = self.sys.model.mechanism.solve(self.drive.crank(t)).unwrap();
         self.sys.model.assemble(&states, &self.sys.terms, &mut self.assembled);
         out.mass.copy_from(&self.assembled.mass);
@@ -606,7 +606,7 @@ impl ked_runtime::integrators::Dynamics for SpinUpBeam {
 fn spin_up_beam_diverges_without_geometric_stiffening() {
     use ked_runtime::checks::{spin, spin_warnings};
     use ked_runtime::integrators::{Dynamics, Integrator, Newmark, State};
-    use ked_runtime::kinematics::{Drive, Mechanism, SpinUp};
+    use ked_runtime::kinematics::{Drive, SpinUp};
     let beam = scene("spin-up-beam");
     let final_speed = beam.drive.speed.0;
     assert_eq!(final_speed, 6.0);
