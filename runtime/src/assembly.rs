@@ -1888,7 +1888,9 @@ points",
             origin: [0.0, 0.0],
             angle: 0.0,
         };
-        let placeholder = AnyMechanism::DrivenLink(crate::kinematics::DrivenLink::new(ground, 0.0, 1.0).unwrap());
+        let placeholder = Motion::Closed(crate::kinematics::AnyMechanism::DrivenLink(
+            crate::kinematics::DrivenLink::new(ground, 0.0, 1.0).unwrap(),
+        ));
         Ok(Model {
             mechanism: placeholder,
             links: l.links,
@@ -1914,6 +1916,9 @@ points",
             lumped_masses: true,
             frame_rate_terms: false,
             geometric_stiffness: false,
+            axial_force_stiffness: false,
+            foreshortening: false,
+            quartic_strain: false,
             gravity: None,
             rayleigh: (0.0, 0.0),
         }

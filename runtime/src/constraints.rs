@@ -422,6 +422,7 @@ mod tests {
         };
         let twice = Constraints {
             rows: vec![c.rows[0].clone(), c.rows[0].clone()],
+            joint_rows: Vec::new(),
         };
         assert_eq!(Reduction::new(&twice, n, &states(30.0)).unwrap_err(), ReductionError::Dependent);
         // A one-term row sin θ − sin θ₃₀ on the crank's first DOF: regular at 40°, exactly
@@ -436,6 +437,7 @@ mod tests {
                 b: 0.0,
                 c: 1.0,
             }]],
+            joint_rows: Vec::new(),
         };
         let mut red = Reduction::new(&one, n, &states(40.0)).unwrap();
         let err = red.update_checked(&one, &states(30.0), 0.0).unwrap_err();
