@@ -302,6 +302,29 @@ impl GeneralizedAlpha {
 
     /// One step of a nonlinear model: Newton's iteration on a_{n+1} (module docs); on error
     /// `state` is left as it was.
+    /// The Newmark update from the step's start (`state`) and a_{n+1} (in `self.a`), written
+    /// into `state` at `t_next`; the linear and the Newton step end alike.
+    fn commit(&mut self, state: &mut State, h: f64, t_next: f64) -> Result<(), IntegratorError> {
+        let AlphaParameters { beta, gamma, .. } = self.params;
+        let (x, v, a) = (&state.x, &state.v, &state.a);
+        // x_{n+1} = x + h v + h²((½ − β) a + β a_{n+1}),  v_{n+1} = v + h((1 − γ) a + γ a_{n+1})
+        self.x.copy_from(x);
+        self.x.axpy(h, v, 1.0);
+        self.x.axpy((0.5 - beta) * h * h, a, 1.0);
+        self.x.axpy(beta * h * h, &self.a, 1.0);
+        self.v.copy_from(v);
+        self.v.axpy((1.0 - gamma) * h, a, 1.0);
+        self.v.axpy(gamma * h, &self.a, 1.0);
+        if !(all_finite(self.x.as_slice()) && all_finite(self.v.as_slice()) && all_finite(self.a.as_slice())) {
+            return Err(IntegratorError::NonFinite { time: t_next });
+        }
+        std::mem::swap(&mut state.x, &mut self.x);
+        std::mem::swap(&mut state.v, &mut self.v);
+        std::mem::swap(&mut state.a, &mut self.a);
+        state.t = t_next;
+        Ok(())
+    }
+
     fn advance_nonlinear(&mut self, dynamics: &mut dyn Dynamics, state: &mut State, h: f64) -> Result<StepStats, IntegratorError> {
         let AlphaParameters { alpha_m, alpha_f, beta, gamma } = self.params;
         let t_star = state.t + (1.0 - alpha_f) * h;
@@ -378,22 +401,8 @@ impl GeneralizedAlpha {
             iteration += 1;
         }
         stats.newton_iterations = iteration;
-        // x_{n+1} = x + h v + h²((½ − β) a + β a_{n+1}),  v_{n+1} = v + h((1 − γ) a + γ a_{n+1})
         self.a.copy_from(&w.a);
-        self.x.copy_from(x);
-        self.x.axpy(h, v, 1.0);
-        self.x.axpy((0.5 - beta) * h * h, a, 1.0);
-        self.x.axpy(beta * h * h, &self.a, 1.0);
-        self.v.copy_from(v);
-        self.v.axpy((1.0 - gamma) * h, a, 1.0);
-        self.v.axpy(gamma * h, &self.a, 1.0);
-        if !(all_finite(self.x.as_slice()) && all_finite(self.v.as_slice()) && all_finite(self.a.as_slice())) {
-            return Err(IntegratorError::NonFinite { time: t_next });
-        }
-        std::mem::swap(&mut state.x, &mut self.x);
-        std::mem::swap(&mut state.v, &mut self.v);
-        std::mem::swap(&mut state.a, &mut self.a);
-        state.t = t_next;
+        self.commit(state, h, t_next)?;
         Ok(stats)
     }
 }
@@ -444,21 +453,7 @@ impl Integrator for GeneralizedAlpha {
         }
         self.lu.solve_in_place(&mut self.a);
 
-        // x_{n+1} = x + h v + h²((½ − β) a + β a_{n+1}),  v_{n+1} = v + h((1 − γ) a + γ a_{n+1})
-        self.x.copy_from(x);
-        self.x.axpy(h, v, 1.0);
-        self.x.axpy((0.5 - beta) * h * h, a, 1.0);
-        self.x.axpy(beta * h * h, &self.a, 1.0);
-        self.v.copy_from(v);
-        self.v.axpy((1.0 - gamma) * h, a, 1.0);
-        self.v.axpy(gamma * h, &self.a, 1.0);
-        if !(all_finite(self.x.as_slice()) && all_finite(self.v.as_slice()) && all_finite(self.a.as_slice())) {
-            return Err(IntegratorError::NonFinite { time: t_next });
-        }
-        std::mem::swap(&mut state.x, &mut self.x);
-        std::mem::swap(&mut state.v, &mut self.v);
-        std::mem::swap(&mut state.a, &mut self.a);
-        state.t = t_next;
+        self.commit(state, h, t_next)?;
         Ok(StepStats {
             accepted: 1,
             rejected: 0,
