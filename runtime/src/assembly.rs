@@ -240,7 +240,7 @@ pub struct TrigTerm {
 #[derive(Clone, Debug, PartialEq)]
 pub enum GuideShape {
     /// A rigid guide: its start node's translation (U, V) and rotation (its w', which the
-    /// rigid-link conditions of [`crate::constraints`] make the rotation of the whole link).
+    /// rigid-link conditions of `crate::constraints` make the rotation of the whole link).
     Rigid { uv: [Option<usize>; 2], slope: Option<usize> },
     /// A flexible guide along its axis: the transverse displacement w of the element under the
     /// contact, through its shape functions; per element (start ξ, length, DOFs as
@@ -268,7 +268,7 @@ pub struct Contact {
 }
 
 /// A linear condition Σ g_i(t) S_i = 0 that a joint imposes on the global DOFs, with
-/// coefficients that move with the rigid motion: what [`crate::constraints`] eliminates with
+/// coefficients that move with the rigid motion: what `crate::constraints` eliminates with
 /// the model's other conditions. The DOFs a row can touch are fixed ([`JointRow::dofs`]), so
 /// that the pattern of G does not change over the motion; a coefficient may be zero at times.
 #[derive(Clone, Debug, PartialEq)]

@@ -372,7 +372,7 @@ impl Dynamics for System {
 
     /// g(x) of the nonlinear strain effects ([`Model::internal_force`]); with eliminated
     /// constraints, g_r = Tᵀ g(T x_r) and ∂g_r/∂x_r = Tᵀ (∂g/∂x) T (g depends on x alone, so
-    /// the moving [T] adds no rate terms).
+    /// the moving \[T] adds no rate terms).
     fn internal_force(&mut self, t: f64, x: &DVector<f64>, force: &mut DVector<f64>, tangent: Option<&mut LinearSystem>) -> Result<(), IntegratorError> {
         let model_err = |message: String| IntegratorError::Model { time: t, message };
         let states = self.model.mechanism.solve(self.drive.crank(t)).map_err(|e| model_err(e.to_string()))?;
