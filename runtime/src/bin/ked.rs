@@ -395,9 +395,9 @@ enum Command {
     /// forces and moments along each link and the input torque through one turn at the
     /// scene's speed, as CSV and SVG in the output directory (written atomically).
     Forces {
-        /// The scene file (a four-bar).
+        /// The scene file (any linkage; a four-bar through the thesis' rigid elements).
         scene: PathBuf,
-        /// Rigid elements per link (1 to 32).
+        /// Rigid elements per link (1 to 32; the four-bar only).
         #[arg(long, default_value_t = 2)]
         elements_per_link: usize,
         /// Crank-angle step, degrees.
@@ -698,12 +698,15 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
         } => {
             let file = path.display().to_string();
             let scene = ked_runtime::scene::Scene::load(&path)?;
-            if scene.is_linkage() {
-                // Any linkage: the generic inverse dynamics over the run's period.
+            if !matches!(scene.mechanism, ked_runtime::scene::MechanismSpec::Fourbar { .. }) {
+                // Any linkage but the four-bar (a general scene, a shorthand slider-crank or
+                // driven link): the generic inverse dynamics over the run's period. The four-bar
+                // keeps the rigid-element forces of the thesis below (the generic ones agree
+                // with them, see linkage_outputs' tests).
                 ked_runtime::output_dir::check(&out, &[&path])?;
                 let s = ked_runtime::linkage_outputs::write_forces(&scene, &out, step_deg).map_err(|e| Failure::from(e).in_file(&file))?;
                 println!(
-                    "{file}: {} configurations over one period, generic inverse dynamics; power balance within {:.1e} of the peak drive power",
+                    "{file}: {} configurations, generic inverse dynamics; power balance within {:.1e} of the peak drive power",
                     s.rows, s.power_balance
                 );
                 for (name, t) in &s.peak_torque {
