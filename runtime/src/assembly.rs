@@ -551,14 +551,34 @@ fn rigid_body_axial_force(terms: &Terms) -> bool {
 /// Standard gravity, for weights given in force units.
 pub const STANDARD_GRAVITY: f64 = 9.806_65;
 
+/// Why the elastic model of a linkage could not be built ([`Model::new`], [`Model::from_linkage`]).
+/// The messages are those the `ked` binary prints.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// A shorthand scene did not expand into a valid linkage ([`crate::topology::shorthand::expand`]).
+    #[error("{0}")]
+    Topology(String),
+    /// The linkage has no drive whose law gives an angle at t = 0 (no drive, or a table that
+    /// starts later).
+    #[error("the linkage has no drive that starts at t = 0")]
+    NoStartingDrive,
+    /// The kinematics fails at the start configuration.
+    #[error(transparent)]
+    Kinematics(#[from] crate::kinematics::KinematicsError),
+    /// The topology's elastic layout is refused ([`Layout::new`]: a joint or link the elastic
+    /// model does not take yet, named, or link states that do not fit the topology).
+    #[error("{0}")]
+    Layout(String),
+}
+
 impl Model {
     /// Builds the model of a validated scene: its shorthand (`fourbar`, `slider-crank`,
     /// `driven-link`) expands into the general topology ([`crate::topology::shorthand::expand`])
     /// and the model is built from that, by [`Model::from_linkage`]; `mechanism` gives the
     /// link states at every instant (a shorthand's closed forms, or the generic kinematics
     /// tabulated, [`crate::motion`]). A general scene's linkage is read from its tables.
-    pub fn new(scene: &Scene, mechanism: impl Into<Motion>) -> Result<Model, String> {
-        let linkage = crate::topology::shorthand::expand(scene)?;
+    pub fn new(scene: &Scene, mechanism: impl Into<Motion>) -> Result<Model, ModelError> {
+        let linkage = crate::topology::shorthand::expand(scene).map_err(ModelError::Topology)?;
         Model::from_linkage(&linkage, &ModelOptions::of_scene(scene), mechanism.into())
     }
 }
@@ -618,15 +638,15 @@ impl Model {
     /// sliding on a moving guide, flexible guides whose line is not their axis, and drives
     /// relative to a moving link other than rigid ones between two pinned beams (such a drive
     /// locks the pin's relative rotation: the two sections there share w', as at a weld).
-    pub fn from_linkage(linkage: &Linkage, options: &ModelOptions, mechanism: Motion) -> Result<Model, String> {
+    pub fn from_linkage(linkage: &Linkage, options: &ModelOptions, mechanism: Motion) -> Result<Model, ModelError> {
         let start_crank = match linkage.drives.first().map(|d| d.law.at(0.0)) {
             Some(Some([a, _, _])) => a,
-            _ => return Err("the linkage has no drive that starts at t = 0".into()),
+            _ => return Err(ModelError::NoStartingDrive),
         };
-        let link_states = mechanism.solve(CrankState::new(start_crank, 0.0, 0.0)).map_err(|e| e.to_string())?;
+        let link_states = mechanism.solve(CrankState::new(start_crank, 0.0, 0.0))?;
         let beams = linkage.links.iter().filter(|l| l.beam().is_some()).count();
         let lengths: Vec<f64> = link_states.iter().take(beams).map(|s| s.length).collect();
-        let l = Layout::new(linkage, options, Some(&lengths))?;
+        let l = Layout::new(linkage, options, Some(&lengths)).map_err(ModelError::Layout)?;
         Ok(Model {
             mechanism,
             links: l.links,

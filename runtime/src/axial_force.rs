@@ -68,14 +68,33 @@ pub fn minimum(p: &AxialForce, length: f64) -> (f64, f64) {
     best
 }
 
+/// Why the axial force of a rigid configuration could not be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AxialForceError {
+    /// The closed-form reactions are singular (a dead centre).
+    #[error(transparent)]
+    InverseDynamics(#[from] crate::inverse_dynamics::InverseDynamicsError),
+    /// The generic reaction equations are singular.
+    #[error(transparent)]
+    Reactions(#[from] crate::linkage_dynamics::LinkageDynamicsError),
+    /// The link states (or masses) given do not fit the mechanism.
+    #[error("the link states do not match the mechanism")]
+    Mismatch,
+    /// The generic axial force takes a state for every link and a mass for every beam.
+    #[error(
+        "the generic axial force takes a state for each of the {links} links and a mass for each of the {beams} beams (given {states} and {masses})"
+    )]
+    Count { links: usize, beams: usize, states: usize, masses: usize },
+}
+
 /// The axial force of every link at a rigid configuration, for the gravity vector `gravity`.
 ///
 /// The closed-form inverse dynamics of each shorthand mechanism is the fast path, chosen by
 /// which mechanism the kinematics is (the topology's own type), not by counting links.
-pub fn axial_forces(mechanism: &AnyMechanism, states: &[LinkState], masses: &[LinkMass], gravity: [f64; 2]) -> Result<Vec<AxialForce>, String> {
+pub fn axial_forces(mechanism: &AnyMechanism, states: &[LinkState], masses: &[LinkMass], gravity: [f64; 2]) -> Result<Vec<AxialForce>, AxialForceError> {
     let starts = match (mechanism, states, masses) {
         (AnyMechanism::FourBar(_), [a, b, c], [ma, mb, mc]) => {
-            let loads = fourbar_loads(&[*a, *b, *c], &[*ma, *mb, *mc], gravity).map_err(|e| e.to_string())?;
+            let loads = fourbar_loads(&[*a, *b, *c], &[*ma, *mb, *mc], gravity)?;
             (0..3).map(|k| loads.start_load(k).force).collect::<Vec<_>>()
         }
         (AnyMechanism::DrivenLink(hub), [link], [mass]) => vec![driven_link_loads(hub, link, mass, gravity).root.force],
@@ -85,7 +104,7 @@ pub fn axial_forces(mechanism: &AnyMechanism, states: &[LinkState], masses: &[Li
             let p = crate::linkage_dynamics::slider_crank_axial(sc, &[*a, *b], &[*ma, *mb], 0.0, gravity)?;
             return Ok(p.to_vec());
         }
-        _ => return Err("the link states do not match the mechanism".into()),
+        _ => return Err(AxialForceError::Mismatch),
     };
     Ok(states
         .iter()
@@ -112,17 +131,16 @@ pub fn axial_forces(mechanism: &AnyMechanism, states: &[LinkState], masses: &[Li
 /// when the scene switches them on; `assembly::Model::beam_masses`); the blocks themselves are
 /// massless here. Each beam's force comes as pieces (ξ where a piece starts, P(ξ)), a new piece
 /// where a joint between its ends loads it.
-pub fn generic_axial(linkage: &Linkage, states: &[LinkState], masses: &[LinkMass], gravity: [f64; 2]) -> Result<Vec<Vec<(f64, AxialForce)>>, String> {
+pub fn generic_axial(linkage: &Linkage, states: &[LinkState], masses: &[LinkMass], gravity: [f64; 2]) -> Result<Vec<Vec<(f64, AxialForce)>>, AxialForceError> {
     let beams: Vec<usize> = (0..linkage.links.len()).filter(|&k| linkage.links[k].beam().is_some()).collect();
     let blocks: Vec<usize> = (0..linkage.links.len()).filter(|&k| linkage.links[k].beam().is_none()).collect();
     if states.len() != linkage.links.len() || masses.len() != beams.len() {
-        return Err(format!(
-            "the generic axial force takes a state for each of the {} links and a mass for each of the {} beams (given {} and {})",
-            linkage.links.len(),
-            beams.len(),
-            states.len(),
-            masses.len()
-        ));
+        return Err(AxialForceError::Count {
+            links: linkage.links.len(),
+            beams: beams.len(),
+            states: states.len(),
+            masses: masses.len(),
+        });
     }
     let n = 3 * linkage.links.len();
     let mut c = Configuration {
@@ -153,7 +171,7 @@ pub fn generic_axial(linkage: &Linkage, states: &[LinkState], masses: &[LinkMass
     }
     let mut lk = linkage.clone();
     lk.gravity = gravity;
-    let loads = crate::linkage_dynamics::loads(&Solver::new(&lk), &body, &c).map_err(|e| e.to_string())?;
+    let loads = crate::linkage_dynamics::loads(&Solver::new(&lk), &body, &c)?;
     Ok(beams
         .iter()
         .map(|&k| {

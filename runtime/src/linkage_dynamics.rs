@@ -318,7 +318,7 @@ pub(crate) fn slider_crank_axial(
     masses: &[crate::inverse_dynamics::LinkMass; 2],
     slider_mass: f64,
     gravity: Vec2,
-) -> Result<[[f64; 3]; 2], String> {
+) -> Result<[[f64; 3]; 2], LinkageDynamicsError> {
     let linkage = crate::topology::shorthand::slider_crank_linkage(mechanism, masses, slider_mass, gravity);
     let solver = Solver::new(&linkage);
     let ground = mechanism.ground().angle;
@@ -341,12 +341,8 @@ pub(crate) fn slider_crank_axial(
     c.q.rows_mut(6, 3).copy_from_slice(&[slider.pos[0], slider.pos[1], ground]);
     c.qd.rows_mut(6, 2).copy_from_slice(&slider.vel);
     c.qdd.rows_mut(6, 2).copy_from_slice(&slider.acc);
-    let l = loads(&solver, &body_masses(&linkage), &c).map_err(|e| e.to_string())?;
-    let coeffs = |k: usize| {
-        l.axial[k]
-            .as_ref()
-            .map(|p| p.pieces[0].2)
-            .ok_or_else(|| "a slider-crank link is a beam".to_string())
-    };
-    Ok([coeffs(0)?, coeffs(1)?])
+    let l = loads(&solver, &body_masses(&linkage), &c)?;
+    // `slider_crank_linkage` makes the crank and the rod beams.
+    let coeffs = |k: usize| l.axial[k].as_ref().expect("a slider-crank link is a beam").pieces[0].2;
+    Ok([coeffs(0), coeffs(1)])
 }

@@ -99,7 +99,12 @@ impl Motion {
     /// the closed forms ([`crate::axial_force::axial_forces`], the fast paths); for any other
     /// linkage from the generic inverse dynamics ([`crate::axial_force::generic_axial`]), with
     /// a new piece where a joint between a beam's ends loads it.
-    pub fn axial(&self, states: &[LinkState], masses: &[LinkMass], gravity: [f64; 2]) -> Result<Vec<Vec<(f64, AxialForce)>>, String> {
+    pub fn axial(
+        &self,
+        states: &[LinkState],
+        masses: &[LinkMass],
+        gravity: [f64; 2],
+    ) -> Result<Vec<Vec<(f64, AxialForce)>>, crate::axial_force::AxialForceError> {
         match self {
             Motion::Closed(m) => Ok(crate::axial_force::axial_forces(m, states, masses, gravity)?
                 .into_iter()

@@ -124,6 +124,14 @@ pub fn summary_json(sys: &System, result: &RunResult, info: &RunInfo) -> serde_j
     if let Some(periodic) = &result.periodic {
         summary["periodic"] = periodic.clone();
     }
+    // Only when a nonlinear strain effect is on: a linear step solves one system, no iteration.
+    if let Some(n) = result.newton {
+        summary["newton_iterations"] = serde_json::json!({
+            "total": n.total,
+            "max_per_step": n.max_per_step,
+            "mean_per_step": if result.steps > 0 { n.total as f64 / result.steps as f64 } else { 0.0 },
+        });
+    }
     summary
 }
 

@@ -1080,6 +1080,8 @@ pub fn shoot(
                 reduced_dofs: n,
                 full_dofs: sys.model.dofs,
                 periodic: None,
+                // Shooting takes linear models only.
+                newton: None,
             };
             return Ok((result, report));
         }

@@ -20,6 +20,9 @@ use crate::scene::{Axial, BranchSpec, DriveProfile, MechanismSpec, Scene, Start}
 pub enum RunError {
     #[error("{0}")]
     Model(String),
+    /// The elastic model of the linkage cannot be built.
+    #[error(transparent)]
+    ModelBuild(#[from] crate::assembly::ModelError),
     #[error("kinematics: {0}")]
     Kinematics(#[from] crate::kinematics::KinematicsError),
     /// The constraint elimination failed (dependent or singular constraint rows).
@@ -212,7 +215,7 @@ impl System {
     pub fn new(scene: &Scene) -> Result<System, RunError> {
         scene.validate("(scene)")?;
         let (motion, linkage) = motion(scene)?;
-        let model = Model::from_linkage(&linkage, &ModelOptions::of_scene(scene), motion).map_err(RunError::Model)?;
+        let model = Model::from_linkage(&linkage, &ModelOptions::of_scene(scene), motion)?;
         let fx = &scene.effects;
         let rayleigh = fx.rayleigh();
         let terms = Terms {
@@ -496,6 +499,18 @@ pub struct RunResult {
     /// The periodic steady state's report (method, closure, Floquet multipliers), from
     /// `crate::periodic`; `summary.json` shows it as `periodic`.
     pub periodic: Option<serde_json::Value>,
+    /// The Newton iterations of the steps, when a nonlinear strain effect is on (`None` for a
+    /// linear model, whose steps solve one linear system each).
+    pub newton: Option<NewtonCounts>,
+}
+
+/// Newton iterations over all steps of a run (every revolution, not only the last).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NewtonCounts {
+    /// The sum over the steps.
+    pub total: usize,
+    /// The most in one step.
+    pub max_per_step: usize,
 }
 
 /// The largest condition numbers of the matrix the integrator solved with (implicit: the
@@ -630,6 +645,7 @@ pub fn run(scene: &Scene, sys: &mut System, integrator: &mut dyn Integrator, mut
     integrator.start(sys, &mut state).map_err(|e| fail(sys, 0.0, 0, e))?;
     let mut previous: Option<Vec<Sample>> = None;
     let mut stats = StepStats::default();
+    let mut max_newton = 0;
     let mut change = f64::INFINITY;
     let mut changes = Vec::new();
     let mut first_steady: Option<(usize, Vec<Sample>)> = None;
@@ -657,6 +673,8 @@ pub fn run(scene: &Scene, sys: &mut System, integrator: &mut dyn Integrator, mut
             state.t = ((rev - 1) * steps_per_rev + step + 1) as f64 * dt;
             stats.accepted += s.accepted;
             stats.rejected += s.rejected;
+            stats.newton_iterations += s.newton_iterations;
+            max_newton = max_newton.max(s.newton_iterations);
             if step % condition_stride == 0 {
                 if let Some(c) = integrator.condition_numbers() {
                     ConditionReport::add(&mut condition, c, sys.drive.crank(state.t).angle.to_degrees().rem_euclid(360.0));
@@ -688,6 +706,10 @@ pub fn run(scene: &Scene, sys: &mut System, integrator: &mut dyn Integrator, mut
                 reduced_dofs: n,
                 full_dofs: sys.model.dofs,
                 periodic: None,
+                newton: sys.is_nonlinear().then_some(NewtonCounts {
+                    total: stats.newton_iterations,
+                    max_per_step: max_newton,
+                }),
             });
         }
         previous = Some(samples);

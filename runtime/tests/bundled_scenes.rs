@@ -11,8 +11,9 @@
 //! through `topology::shorthand::expand` and `Model::from_linkage`; the measured difference is
 //! at most 2.4e-13 of a link's peak (`modes.csv` and `forces.csv` are byte for byte the same).
 //! The test allows 0.01 % of each value (issue 12's bound) plus 1e-9 microstrain for the zeros
-//! of rigid links, and the revolutions exactly. A scene added after that commit has no
-//! baseline here.
+//! of rigid links, and the revolutions exactly. A scene added to `runtime/scenes/` must add its
+//! baseline here (a test fails naming it). `ked forces` on the slider-crank and the spin-up
+//! beam, refused at that commit, was measured later (see `FORCES`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -199,23 +200,26 @@ fn every_bundled_scene_that_runs_gives_its_baseline_peaks_and_revolutions() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
+/// `ked run` on the bundled scenes that do not reach a steady state: scene, exit code, message.
+const REFUSED_RUNS: &[(&str, i32, &str)] = &[
+    (
+        "hossne-fourbar-thesis.toml",
+        3,
+        "negative mode at crank angle 0.0 deg (eigenvalue -1.738e-2, largest 2.628e0)",
+    ),
+    (
+        "kane-spin-up.toml",
+        5,
+        "diverged at crank angle 114.49 deg (t = 36.107372 s): an elastic deflection reaches 1.003 times",
+    ),
+];
+
 /// The bundled scenes that do not run to a steady state fail as they did: the thesis' own
 /// model (free drive) for its negative stiffness mode, the undamped spin-up beam by diverging
 /// at the same crank angle (it is meant for `ked transient`).
 #[test]
 fn the_bundled_scenes_that_are_refused_are_refused_as_before() {
-    for (name, code, message) in [
-        (
-            "hossne-fourbar-thesis.toml",
-            3,
-            "negative mode at crank angle 0.0 deg (eigenvalue -1.738e-2, largest 2.628e0)",
-        ),
-        (
-            "kane-spin-up.toml",
-            5,
-            "diverged at crank angle 114.49 deg (t = 36.107372 s): an elastic deflection reaches 1.003 times",
-        ),
-    ] {
+    for &(name, code, message) in REFUSED_RUNS {
         let out = temp_dir(name);
         let o = Command::new(env!("CARGO_BIN_EXE_ked"))
             .args(["run", "--quiet", "--out"])
@@ -310,8 +314,17 @@ const MODES: &[(&str, usize, [f64; 2], [f64; 2])] = &[
     ),
 ];
 
-/// `ked forces` on the four-bar scenes (the others are refused, exit 3): rows and the peak
-/// |input torque|, N·m, as measured at the baseline commit.
+/// `ked forces` on every bundled scene: rows and the peak |input torque|, N·m. The four-bar
+/// scenes (the rigid elements of `rigid_fe`) as measured at the baseline commit. The slider-crank
+/// and the spin-up beam were refused there (exit 3); they now go through the generic inverse
+/// dynamics of their expanded linkage (`linkage_outputs::write_forces`), and their rows were
+/// measured with that code at branch issue-12f (`ked forces --out DIR SCENE`, default 1° steps;
+/// the spin-up beam over its 15 s ramp in whole steps and then a turn: 5157 + 360 steps). They
+/// are not a regression against an older ked but against the independent checks of
+/// `linkage_outputs`' tests (the closed-form slider-crank loads, the driven link's analytic
+/// reactions, to 1e-12): the spin-up beam's peak is I_O·max θ̈ = (μL³/3)(2Ω/T_s) = 320 N·m at
+/// mid-ramp, sampled 1.1e-5 N·m below it on the grid. For those two the test also checks the
+/// power balance in the file (drive power against d(K+V)/dt, written to 10 digits: 1e-8).
 const FORCES: &[(&str, usize, f64)] = &[
     ("hossne-fourbar-241rpm.toml", 360, 21.704806527363928),
     ("hossne-fourbar-95rpm.toml", 360, 3.3726326838287806),
@@ -319,7 +332,42 @@ const FORCES: &[(&str, usize, f64)] = &[
     ("hossne-fourbar-flexible-crank.toml", 360, 51.992355974339596),
     ("hossne-fourbar-thesis.toml", 360, 51.992355974339596),
     ("hossne-fourbar.toml", 360, 51.992355974339596),
+    ("kane-spin-up.toml", 5518, 319.9999886),
+    ("slider-crank.toml", 361, 4.043973705),
 ];
+
+/// The bundled scenes of `runtime/scenes/` (the examples of `runtime/scenes/linkages/` have
+/// their own tests in `linkage_runs.rs`).
+fn bundled_scenes() -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes"))
+        .unwrap()
+        .filter_map(|e| e.unwrap().file_name().into_string().ok())
+        .filter(|n| n.ends_with(".toml"))
+        .collect();
+    names.sort();
+    names
+}
+
+/// A scene added to `runtime/scenes/` must bring its baseline: `ked run` (with both steady
+/// states, or named among the refused runs), `ked modes` and `ked forces`.
+#[test]
+fn every_bundled_scene_has_a_baseline() {
+    let mut missing = Vec::new();
+    for name in bundled_scenes() {
+        let run = |steady: &str| BASELINE.iter().any(|b| b.scene == name && b.steady_state == steady);
+        let refused = REFUSED_RUNS.iter().any(|(n, _, _)| *n == name);
+        if !refused && !(run("shooting") && run("integrate")) {
+            missing.push(format!("{name}: no ked run baseline (shooting and integrate) and not among the refused runs"));
+        }
+        if !MODES.iter().any(|(n, ..)| *n == name) {
+            missing.push(format!("{name}: no ked modes baseline"));
+        }
+        if !FORCES.iter().any(|(n, ..)| *n == name) {
+            missing.push(format!("{name}: no ked forces baseline"));
+        }
+    }
+    assert!(missing.is_empty(), "bundled scenes without a baseline:\n{}", missing.join("\n"));
+}
 
 fn csv_rows(path: &Path) -> Vec<Vec<(String, String)>> {
     let text = std::fs::read_to_string(path).unwrap();
@@ -366,31 +414,34 @@ fn ked_modes_and_ked_forces_give_their_baselines_on_every_bundled_scene() {
         }
         let _ = std::fs::remove_dir_all(&out);
     }
-    for entry in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")).unwrap() {
-        let path = entry.unwrap().path();
-        let Some(name) = path.file_name().and_then(|n| n.to_str()).filter(|n| n.ends_with(".toml")) else {
-            continue;
-        };
+    for (name, rows, torque) in FORCES {
         let out = temp_dir(&format!("forces-{name}"));
         let o = Command::new(env!("CARGO_BIN_EXE_ked"))
             .args(["forces", "--out"])
             .arg(&out)
-            .arg(&path)
+            .arg(scene(name))
             .output()
             .unwrap();
-        match FORCES.iter().find(|(n, _, _)| *n == name) {
-            Some((_, rows, torque)) => {
-                assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
-                let table = csv_rows(&out.join("forces.csv"));
-                let peak = table.iter().map(|r| field(r, "torque_N_m").parse::<f64>().unwrap().abs()).fold(0.0, f64::max);
-                if table.len() != *rows || !close(peak, *torque) {
-                    failures.push(format!(
-                        "{name}: forces {} rows, peak torque {peak} N m; baseline {rows}, {torque}",
-                        table.len()
-                    ));
-                }
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        let table = csv_rows(&out.join("forces.csv"));
+        // The four-bar's column is `torque_N_m`, the generic one names the drive (`drive_torque_N_m`).
+        let torque_of = |r: &[(String, String)]| {
+            r.iter().find(|(k, _)| k.ends_with("torque_N_m")).unwrap_or_else(|| panic!("{name}: no torque column")).1.parse::<f64>().unwrap()
+        };
+        let peak = table.iter().map(|r| torque_of(r).abs()).fold(0.0, f64::max);
+        if table.len() != *rows || !close(peak, *torque) {
+            failures.push(format!(
+                "{name}: forces {} rows, peak torque {peak} N m; baseline {rows}, {torque}",
+                table.len()
+            ));
+        }
+        if table[0].iter().any(|(k, _)| k == "drive_power_W") {
+            let num = |r: &[(String, String)], k: &str| field(r, k).parse::<f64>().unwrap();
+            let scale = table.iter().map(|r| num(r, "drive_power_W").abs()).fold(0.0, f64::max);
+            let worst = table.iter().map(|r| (num(r, "drive_power_W") - num(r, "energy_rate_W")).abs()).fold(0.0, f64::max);
+            if !(worst <= 1e-8 * scale) {
+                failures.push(format!("{name}: power balance {worst} W of {scale} W"));
             }
-            None => assert_eq!(o.status.code(), Some(3), "{name}: ked forces was refused at the baseline"),
         }
         let _ = std::fs::remove_dir_all(&out);
     }

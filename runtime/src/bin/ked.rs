@@ -276,9 +276,10 @@ enum Command {
         /// Crank angles (degrees) at which the lowest modes are drawn as deformed linkages.
         #[arg(long, value_delimiter = ',', default_value = "0,90,180,270")]
         shapes_at: Vec<f64>,
-        /// How many of the lowest modes to draw at each of those angles.
-        #[arg(long, default_value_t = 3)]
-        shape_count: usize,
+        /// How many of the lowest modes to draw at each of those angles [default: 3, or
+        /// --count if fewer].
+        #[arg(long)]
+        shape_count: Option<usize>,
         /// Also write the drawn mode shapes as VTK poly-lines (shapes.pvd and one .vtp each).
         #[arg(long)]
         vtk: bool,
@@ -1192,11 +1193,12 @@ fn stability(path: &std::path::Path, rpm: &str, out: &std::path::Path, threads: 
     Ok(ExitCode::SUCCESS)
 }
 
-fn modes(path: &std::path::Path, out: &std::path::Path, step_deg: f64, count: usize, shapes: (&[f64], usize, bool)) -> Result<ExitCode, Failure> {
+fn modes(path: &std::path::Path, out: &std::path::Path, step_deg: f64, count: usize, shapes: (&[f64], Option<usize>, bool)) -> Result<ExitCode, Failure> {
     if count == 0 || count > 64 {
         return Err(input(format!("--count {count}: must be 1 to 64")));
     }
     let (at, shape_count, vtk) = shapes;
+    let shape_count = shape_count.unwrap_or(count.min(3));
     if at.len() > 36 || shape_count == 0 || shape_count > count {
         return Err(input(format!(
             "--shapes-at takes at most 36 crank angles (got {}) and --shape-count 1 to --count = {count} (got {shape_count})",

@@ -300,8 +300,18 @@ impl GeneralizedAlpha {
         }
     }
 
-    /// One step of a nonlinear model: Newton's iteration on a_{n+1} (module docs); on error
-    /// `state` is left as it was.
+    /// x̃ = x + (1 − α_f)(h v + (½ − β) h² a) and ṽ = v + (1 − α_f)(1 − γ) h a from the
+    /// step's start (`state`): x_{n+1−α_f} and v_{n+1−α_f} less their a_{n+1} parts; the linear
+    /// and the Newton step start alike.
+    fn predict(params: AlphaParameters, h: f64, state: &State, x_tilde: &mut DVector<f64>, v_tilde: &mut DVector<f64>) {
+        let AlphaParameters { alpha_f, beta, gamma, .. } = params;
+        x_tilde.copy_from(&state.x);
+        x_tilde.axpy((1.0 - alpha_f) * h, &state.v, 1.0);
+        x_tilde.axpy((1.0 - alpha_f) * (0.5 - beta) * h * h, &state.a, 1.0);
+        v_tilde.copy_from(&state.v);
+        v_tilde.axpy((1.0 - alpha_f) * (1.0 - gamma) * h, &state.a, 1.0);
+    }
+
     /// The Newmark update from the step's start (`state`) and a_{n+1} (in `self.a`), written
     /// into `state` at `t_next`; the linear and the Newton step end alike.
     fn commit(&mut self, state: &mut State, h: f64, t_next: f64) -> Result<(), IntegratorError> {
@@ -325,6 +335,8 @@ impl GeneralizedAlpha {
         Ok(())
     }
 
+    /// One step of a nonlinear model: Newton's iteration on a_{n+1} (module docs); on error
+    /// `state` is left as it was.
     fn advance_nonlinear(&mut self, dynamics: &mut dyn Dynamics, state: &mut State, h: f64) -> Result<StepStats, IntegratorError> {
         let AlphaParameters { alpha_m, alpha_f, beta, gamma } = self.params;
         let t_star = state.t + (1.0 - alpha_f) * h;
@@ -335,12 +347,8 @@ impl GeneralizedAlpha {
         }
         let w = self.newton.get_or_insert_with(|| Box::new(NewtonWork::new(&self.sys)));
         let (cm, cc, ck) = (1.0 - alpha_m, (1.0 - alpha_f) * gamma * h, (1.0 - alpha_f) * beta * h * h);
-        let (x, v, a) = (&state.x, &state.v, &state.a);
-        w.x_tilde.copy_from(x);
-        w.x_tilde.axpy((1.0 - alpha_f) * h, v, 1.0);
-        w.x_tilde.axpy((1.0 - alpha_f) * (0.5 - beta) * h * h, a, 1.0);
-        w.v_tilde.copy_from(v);
-        w.v_tilde.axpy((1.0 - alpha_f) * (1.0 - gamma) * h, a, 1.0);
+        Self::predict(self.params, h, state, &mut w.x_tilde, &mut w.v_tilde);
+        let a = &state.a;
         // b = f − α_m M a_n − C ṽ − K x̃: the right-hand side of the linear step.
         self.sys.residual(&w.x_tilde, &w.v_tilde, &mut w.b);
         if alpha_m != 0.0 {
@@ -430,7 +438,7 @@ impl Integrator for GeneralizedAlpha {
         assert!(self.started, "advance before start");
         assert!(dt > 0.0 && dt.is_finite(), "the step must be positive and finite, got {dt}");
         check_dimensions(dynamics, state, self.sys.dofs());
-        let AlphaParameters { alpha_m, alpha_f, beta, gamma } = self.params;
+        let AlphaParameters { alpha_m, alpha_f, .. } = self.params;
         let h = dt;
         if dynamics.is_nonlinear() {
             return self.advance_nonlinear(dynamics, state, h);
@@ -439,13 +447,8 @@ impl Integrator for GeneralizedAlpha {
         let t_next = state.t + h;
         let refactored = self.factor_effective(dynamics, t_star, h)?;
 
-        let (x, v, a) = (&state.x, &state.v, &state.a);
-        // x̃ = x + (1 − α_f)(h v + (½ − β) h² a),  ṽ = v + (1 − α_f)(1 − γ) h a
-        self.x.copy_from(x);
-        self.x.axpy((1.0 - alpha_f) * h, v, 1.0);
-        self.x.axpy((1.0 - alpha_f) * (0.5 - beta) * h * h, a, 1.0);
-        self.v.copy_from(v);
-        self.v.axpy((1.0 - alpha_f) * (1.0 - gamma) * h, a, 1.0);
+        Self::predict(self.params, h, state, &mut self.x, &mut self.v);
+        let a = &state.a;
         // S a_{n+1} = f − α_m M a − C ṽ − K x̃
         self.sys.residual(&self.x, &self.v, &mut self.a);
         if alpha_m != 0.0 {
