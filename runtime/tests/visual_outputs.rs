@@ -331,3 +331,31 @@ fn issue15_modes_draw_the_shapes_at_chosen_crank_angles_and_write_them_as_vtk() 
     assert_eq!(class(&d, "series").len(), 6);
     assert_eq!(class(&d, "y-label")[0].text(), Some("natural frequency (Hz)"));
 }
+
+/// Without `--shape-count`, the shapes drawn are the lowest three or `--count` if fewer: a
+/// count of 2 draws modes 1 and 2 at each default angle (it was refused as 3 > 2); an explicit
+/// `--shape-count` above `--count` stays refused.
+#[test]
+fn modes_draw_at_most_count_shapes_by_default() {
+    let dir = temp_dir("modes-count");
+    let (scene_path, _) = two_element_scene(&dir);
+    let out = dir.join("modes");
+    let run = |extra: &[&str]| {
+        ked()
+            .args(["modes", scene_path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--step-deg", "10", "--count", "2"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = run(&[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for deg in ["0", "90", "180", "270"] {
+        for k in 1..=2 {
+            assert!(out.join(format!("mode-{k}-at-{deg}deg.svg")).exists(), "mode {k} at {deg}°");
+        }
+        assert!(!out.join(format!("mode-3-at-{deg}deg.svg")).exists());
+    }
+    let o = run(&["--shape-count", "3"]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--shape-count 1 to --count = 2 (got 3)"));
+}
