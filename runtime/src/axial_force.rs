@@ -81,9 +81,7 @@ pub enum AxialForceError {
     #[error("the link states do not match the mechanism")]
     Mismatch,
     /// The generic axial force takes a state for every link and a mass for every beam.
-    #[error(
-        "the generic axial force takes a state for each of the {links} links and a mass for each of the {beams} beams (given {states} and {masses})"
-    )]
+    #[error("the generic axial force takes a state for each of the {links} links and a mass for each of the {beams} beams (given {states} and {masses})")]
     Count { links: usize, beams: usize, states: usize, masses: usize },
 }
 

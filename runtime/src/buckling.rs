@@ -43,7 +43,13 @@ pub fn buckling(sys: &System, result: &RunResult) -> Result<Vec<Buckling>, Error
         .collect();
     for s in &result.samples {
         let (_, states) = sys.states(s.time).map_err(|e| Error::Model(e.to_string()))?;
-        for (j, pieces) in model.mechanism.axial(&states, &masses, g).map_err(|e| Error::Model(e.to_string()))?.iter().enumerate() {
+        for (j, pieces) in model
+            .mechanism
+            .axial(&states, &masses, g)
+            .map_err(|e| Error::Model(e.to_string()))?
+            .iter()
+            .enumerate()
+        {
             // The smallest over the pieces, each on its own span (a ternary beam has two).
             let length = model.links[j].length;
             let (min, xi) = pieces

@@ -203,7 +203,9 @@ pub fn forces_table(scene: &crate::scene::Scene, step_deg: f64) -> Result<Forces
     let model = |e: String| Error::Model(named(e));
     let mut turn = vec![solver.assemble(0.0).map_err(|e| model(e.to_string()))?];
     for i in 1..=total {
-        let next = solver.advance(turn.last().expect("not empty"), dt * i as f64).map_err(|e| model(e.to_string()))?;
+        let next = solver
+            .advance(turn.last().expect("not empty"), dt * i as f64)
+            .map_err(|e| model(e.to_string()))?;
         turn.push(next);
     }
     let masses = body_masses(&linkage);
@@ -274,7 +276,9 @@ pub struct ForcesSummary {
 /// The masses are the whole rigid-body masses (beams, blocks, point masses).
 pub fn write_forces(scene: &crate::scene::Scene, out: &Path, step_deg: f64) -> Result<ForcesSummary, Error> {
     if matches!(scene.mechanism, crate::scene::MechanismSpec::Fourbar { .. }) {
-        return Err(Error::Input("linkage_outputs::write_forces: a four-bar goes through rigid_fe::write_forces".into()));
+        return Err(Error::Input(
+            "linkage_outputs::write_forces: a four-bar goes through rigid_fe::write_forces".into(),
+        ));
     }
     let table = forces_table(scene, step_deg)?;
     let ForcesTable {
@@ -392,14 +396,15 @@ mod tests {
     #[test]
     fn shorthand_slider_crank_forces_agree_with_the_closed_form_and_the_power_balance() {
         let base = bundled("slider-crank.toml");
-        let offset = base.replace("offset = \"0 in\"", "offset = \"1.5 in\"").replace(
-            "[effects]\n",
-            "[effects]\ngravity = [\"0 m/s^2\", \"-9.80665 m/s^2\"]\n",
-        );
+        let offset = base
+            .replace("offset = \"0 in\"", "offset = \"1.5 in\"")
+            .replace("[effects]\n", "[effects]\ngravity = [\"0 m/s^2\", \"-9.80665 m/s^2\"]\n");
         assert_ne!(offset, base);
         for (text, step) in [(&base, 1.0), (&offset, 2.0)] {
             let scene = Scene::parse(text, "slider-crank.toml").unwrap();
-            let crate::scene::MechanismSpec::SliderCrank { crank, rod, offset, .. } = scene.mechanism else { panic!() };
+            let crate::scene::MechanismSpec::SliderCrank { crank, rod, offset, .. } = scene.mechanism else {
+                panic!()
+            };
             let sc = SliderCrank::new(
                 Ground::default(),
                 SliderCrankLengths {
@@ -447,11 +452,15 @@ mod tests {
     #[test]
     fn shorthand_driven_link_forces_agree_with_the_analytic_reactions_and_the_power_balance() {
         let base = bundled("kane-spin-up.toml");
-        let heavy = format!("{base}\n[[lumped_masses]]\njoint = \"tip\"\nmass = \"1.5 kg\"\n")
-            .replace("geometric_stiffness = true\n", "geometric_stiffness = true\ngravity = [\"0 m/s^2\", \"-9.80665 m/s^2\"]\n");
+        let heavy = format!("{base}\n[[lumped_masses]]\njoint = \"tip\"\nmass = \"1.5 kg\"\n").replace(
+            "geometric_stiffness = true\n",
+            "geometric_stiffness = true\ngravity = [\"0 m/s^2\", \"-9.80665 m/s^2\"]\n",
+        );
         for (text, tip) in [(&base, 0.0), (&heavy, 1.5)] {
             let scene = Scene::parse(text, "kane-spin-up.toml").unwrap();
-            let crate::scene::MechanismSpec::DrivenLink { length } = scene.mechanism else { panic!() };
+            let crate::scene::MechanismSpec::DrivenLink { length } = scene.mechanism else {
+                panic!()
+            };
             let l = length.0;
             let mu = scene.material.density.0 * scene.section.width.0 * scene.section.depth.0;
             let m = mu * l;

@@ -356,7 +356,8 @@ fn every_bundled_scene_has_a_baseline() {
     for name in bundled_scenes() {
         let run = |steady: &str| BASELINE.iter().any(|b| b.scene == name && b.steady_state == steady);
         let refused = REFUSED_RUNS.iter().any(|(n, _, _)| *n == name);
-        if !refused && !(run("shooting") && run("integrate")) {
+        let runs = refused || (run("shooting") && run("integrate"));
+        if !runs {
             missing.push(format!("{name}: no ked run baseline (shooting and integrate) and not among the refused runs"));
         }
         if !MODES.iter().any(|(n, ..)| *n == name) {
@@ -426,7 +427,12 @@ fn ked_modes_and_ked_forces_give_their_baselines_on_every_bundled_scene() {
         let table = csv_rows(&out.join("forces.csv"));
         // The four-bar's column is `torque_N_m`, the generic one names the drive (`drive_torque_N_m`).
         let torque_of = |r: &[(String, String)]| {
-            r.iter().find(|(k, _)| k.ends_with("torque_N_m")).unwrap_or_else(|| panic!("{name}: no torque column")).1.parse::<f64>().unwrap()
+            r.iter()
+                .find(|(k, _)| k.ends_with("torque_N_m"))
+                .unwrap_or_else(|| panic!("{name}: no torque column"))
+                .1
+                .parse::<f64>()
+                .unwrap()
         };
         let peak = table.iter().map(|r| torque_of(r).abs()).fold(0.0, f64::max);
         if table.len() != *rows || !close(peak, *torque) {
@@ -438,8 +444,12 @@ fn ked_modes_and_ked_forces_give_their_baselines_on_every_bundled_scene() {
         if table[0].iter().any(|(k, _)| k == "drive_power_W") {
             let num = |r: &[(String, String)], k: &str| field(r, k).parse::<f64>().unwrap();
             let scale = table.iter().map(|r| num(r, "drive_power_W").abs()).fold(0.0, f64::max);
-            let worst = table.iter().map(|r| (num(r, "drive_power_W") - num(r, "energy_rate_W")).abs()).fold(0.0, f64::max);
-            if !(worst <= 1e-8 * scale) {
+            let worst = table
+                .iter()
+                .map(|r| (num(r, "drive_power_W") - num(r, "energy_rate_W")).abs())
+                .fold(0.0, f64::max);
+            // NaN fails too: the comparison is false.
+            if worst.is_nan() || worst > 1e-8 * scale {
                 failures.push(format!("{name}: power balance {worst} W of {scale} W"));
             }
         }

@@ -64,9 +64,19 @@ fn run_ked_with(rpm: u32, effects: &[&str]) -> BTreeMap<String, BTreeMap<i64, f6
     if effects.is_empty() {
         assert!(newton.is_null(), "a linear run reports Newton iterations: {newton}");
     } else {
-        let (total, max, steps) = (newton["total"].as_u64().unwrap(), newton["max_per_step"].as_u64().unwrap(), summary["steps"].as_u64().unwrap());
-        eprintln!("{rpm} rpm, {effects:?}: Newton iterations {total} over {steps} steps, at most {max} in one, mean {}", newton["mean_per_step"]);
-        assert!(total >= steps && max >= 1 && max as f64 >= newton["mean_per_step"].as_f64().unwrap(), "{newton}");
+        let (total, max, steps) = (
+            newton["total"].as_u64().unwrap(),
+            newton["max_per_step"].as_u64().unwrap(),
+            summary["steps"].as_u64().unwrap(),
+        );
+        eprintln!(
+            "{rpm} rpm, {effects:?}: Newton iterations {total} over {steps} steps, at most {max} in one, mean {}",
+            newton["mean_per_step"]
+        );
+        assert!(
+            total >= steps && max >= 1 && max as f64 >= newton["mean_per_step"].as_f64().unwrap(),
+            "{newton}"
+        );
     }
     let strains = std::fs::read_to_string(out.join("strains.csv")).unwrap();
     let mut data: BTreeMap<String, BTreeMap<i64, f64>> = BTreeMap::new();

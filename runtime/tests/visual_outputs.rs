@@ -342,7 +342,16 @@ fn modes_draw_at_most_count_shapes_by_default() {
     let out = dir.join("modes");
     let run = |extra: &[&str]| {
         ked()
-            .args(["modes", scene_path.to_str().unwrap(), "--out", out.to_str().unwrap(), "--step-deg", "10", "--count", "2"])
+            .args([
+                "modes",
+                scene_path.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--step-deg",
+                "10",
+                "--count",
+                "2",
+            ])
             .args(extra)
             .output()
             .unwrap()
