@@ -454,33 +454,29 @@ impl JointRow {
     }
 }
 
-/// The elastic model: topology, DOFs and constants; see [`Model::assemble`].
+/// The elastic model: topology, DOFs and constants; see [`Model::assemble`]. It is its
+/// [`Layout`] and the motion that moves it; the layout's fields read through it
+/// (`model.links`, `model.dofs`, …, by `Deref`, so that every user of a field stays as it was).
 #[derive(Clone, Debug)]
 pub struct Model {
     /// The rigid motion the links ride on: the closed forms of a shorthand mechanism, or the
     /// generic kinematics of any linkage, tabulated ([`crate::motion`]).
     pub mechanism: Motion,
-    pub links: Vec<Link>,
-    pub elements: Vec<Element>,
-    pub lumped: Vec<LumpedMass>,
-    /// Global DOFs (before any condensation).
-    pub dofs: usize,
-    /// Labels of the DOFs, e.g. `A.U`, `coupler[0].w'`.
-    pub labels: Vec<String>,
-    /// The crank-root slope DOF, when the drive leaves it in the model.
-    pub drive_dof: Option<usize>,
-    /// Torsional stiffness and inertia of a compliant drive.
-    pub drive_spring: Option<(f64, f64)>,
-    /// Moving joint (node group) name → its (U, V) DOFs.
-    pub joints: Vec<(&'static str, [Option<usize>; 2])>,
-    /// Per entry of `joints`: the beam end its rigid position is read from, (beam, ξ).
-    pub joint_at: Vec<(usize, f64)>,
-    /// Sliders on a ground guide that does not run along an axis: n · (U, V) = 0 for the
-    /// (U, V) DOFs of the slider's node group and the guide's normal n (a constraint row).
-    pub guides: Vec<([usize; 2], [f64; 2])>,
-    /// The conditions of joints on brackets and of sliders on moving guides, with
-    /// coefficients that move with the links (constraint rows, see [`JointRow`]).
-    pub joint_rows: Vec<JointRow>,
+    /// Links, elements, DOFs, lumped masses and joints, from the topology ([`Layout::new`]).
+    pub layout: Layout,
+}
+
+impl std::ops::Deref for Model {
+    type Target = Layout;
+    fn deref(&self) -> &Layout {
+        &self.layout
+    }
+}
+
+impl std::ops::DerefMut for Model {
+    fn deref_mut(&mut self) -> &mut Layout {
+        &mut self.layout
+    }
 }
 
 /// What the topology leaves to the scene's `[model]` and `[drive]` tables.
@@ -646,21 +642,8 @@ impl Model {
         let link_states = mechanism.solve(CrankState::new(start_crank, 0.0, 0.0))?;
         let beams = linkage.links.iter().filter(|l| l.beam().is_some()).count();
         let lengths: Vec<f64> = link_states.iter().take(beams).map(|s| s.length).collect();
-        let l = Layout::new(linkage, options, Some(&lengths)).map_err(ModelError::Layout)?;
-        Ok(Model {
-            mechanism,
-            links: l.links,
-            elements: l.elements,
-            lumped: l.lumped,
-            dofs: l.dofs,
-            labels: l.labels,
-            drive_dof: l.drive_dof,
-            drive_spring: l.drive_spring,
-            joints: l.joints,
-            joint_at: l.joint_at,
-            guides: l.guides,
-            joint_rows: l.joint_rows,
-        })
+        let layout = Layout::new(linkage, options, Some(&lengths)).map_err(ModelError::Layout)?;
+        Ok(Model { mechanism, layout })
     }
 }
 
@@ -672,13 +655,23 @@ pub struct Layout {
     pub links: Vec<Link>,
     pub elements: Vec<Element>,
     pub lumped: Vec<LumpedMass>,
+    /// Global DOFs (before any condensation).
     pub dofs: usize,
+    /// Labels of the DOFs, e.g. `A.U`, `coupler[0].w'`.
     pub labels: Vec<String>,
+    /// The crank-root slope DOF, when the drive leaves it in the model.
     pub drive_dof: Option<usize>,
+    /// Torsional stiffness and inertia of a compliant drive.
     pub drive_spring: Option<(f64, f64)>,
+    /// Moving joint (node group) name → its (U, V) DOFs.
     pub joints: Vec<(&'static str, [Option<usize>; 2])>,
+    /// Per entry of `joints`: the beam end its rigid position is read from, (beam, ξ).
     pub joint_at: Vec<(usize, f64)>,
+    /// Sliders on a ground guide that does not run along an axis: n · (U, V) = 0 for the
+    /// (U, V) DOFs of the slider's node group and the guide's normal n (a constraint row).
     pub guides: Vec<([usize; 2], [f64; 2])>,
+    /// The conditions of joints on brackets and of sliders on moving guides, with
+    /// coefficients that move with the links (constraint rows, see [`JointRow`]).
     pub joint_rows: Vec<JointRow>,
 }
 
@@ -1913,17 +1906,7 @@ points",
         ));
         Ok(Model {
             mechanism: placeholder,
-            links: l.links,
-            elements: l.elements,
-            lumped: l.lumped,
-            dofs: l.dofs,
-            labels: l.labels,
-            drive_dof: l.drive_dof,
-            drive_spring: l.drive_spring,
-            joints: l.joints,
-            joint_at: l.joint_at,
-            guides: l.guides,
-            joint_rows: l.joint_rows,
+            layout: l,
         })
     }
 
