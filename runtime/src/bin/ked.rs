@@ -392,9 +392,12 @@ enum Command {
         #[arg(long)]
         chart_dir: Option<PathBuf>,
     },
-    /// Rigid-link dynamics by finite elements (thesis Ch. IV): joint forces, the internal
-    /// forces and moments along each link and the input torque through one turn at the
-    /// scene's speed, as CSV and SVG in the output directory (written atomically).
+    /// Rigid-link dynamics: a four-bar by finite elements (thesis Ch. IV): joint forces, the
+    /// internal forces and moments along each link and the input torque through one turn at
+    /// the scene's speed, as CSV and SVG; any other linkage (a slider-crank, a driven link, a
+    /// `[[link]]` scene) by the generic inverse dynamics: every joint's reaction, every drive's
+    /// torque and the power balance over the run's period (a spin-up: its ramp and a turn), as
+    /// forces.csv. Written atomically into the output directory.
     Forces {
         /// The scene file (any linkage; a four-bar through the thesis' rigid elements).
         scene: PathBuf,
