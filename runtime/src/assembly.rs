@@ -226,7 +226,7 @@ fn rigid_point(st: &LinkState, p: Vec2) -> [Vec2; 3] {
 }
 
 /// One term of a [`JointRow::Trig`]: `(a + b cos θ + c sin θ) · S[dof]`, θ the angle of beam
-/// `link` (an index into [`Model::links`]).
+/// `link` (an index into [`Layout::links`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrigTerm {
     pub dof: usize,
@@ -255,7 +255,7 @@ pub enum GuideShape {
 /// guide's own displacement there, at the contact point the rigid motion has now.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Contact {
-    /// The guide beam (index into [`Model::links`]) and its line, through `point` at `angle`
+    /// The guide beam (index into [`Layout::links`]) and its line, through `point` at `angle`
     /// in the beam's frame.
     pub guide: usize,
     pub point: Vec2,
@@ -289,7 +289,7 @@ pub enum JointRow {
 /// See [`JointRow::Embedded`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Embedded {
-    /// The beam (index into [`Model::links`]) and its element kind.
+    /// The beam (index into [`Layout::links`]) and its element kind.
     pub beam: usize,
     pub kind: Kind,
     /// The element that holds the point: start ξ, length, DOFs as [`Element::dofs`].
@@ -614,14 +614,14 @@ impl Model {
     ///   the guide's at the contact the rigid motion has now, one [`JointRow::Contact`] row.
     /// - **Sliders constrain the normal displacement**: a prismatic joint on a ground guide at
     ///   angle α holds −U sin α + V cos α = 0 for its group (U or V itself is left out when the
-    ///   guide runs along an axis; otherwise a constraint row, see [`Model::guides`]).
+    ///   guide runs along an axis; otherwise a constraint row, see [`Layout::guides`]).
     /// - **Drives**: the root slope of a link driven from the ground is held (rigid), free, or
     ///   on a torsional spring and flywheel (compliant); a rigid beam rigidly driven from a
     ///   ground pin cannot move elastically at all, and fixes every node group it touches.
     /// - **Rigid links** keep one element and get their rigid-body conditions in
     ///   `constraints`.
     /// - **Lumped masses** sit on the link [`Linkage::mass_carrier`] names (a block's own mass
-    ///   on its point), moved to the beam end of their node group ([`Model::lumped`]).
+    ///   on its point), moved to the beam end of their node group ([`Layout::lumped`]).
     ///
     /// `mechanism` gives the link states of the beams, in the linkage's order of beams (the
     /// generic motion then those of the blocks); the lengths must agree with the topology's.
@@ -1284,7 +1284,7 @@ impl Layout {
 
 impl Model {
     /// The rigid-body masses of the beams for the inverse dynamics: μ from the section, and
-    /// the lumped masses (when `lumped`) at the beam ends [`Model::lumped`] puts them on —
+    /// the lumped masses (when `lumped`) at the beam ends [`Layout::lumped`] puts them on —
     /// the one rule, [`Linkage::mass_carrier`], applied once in [`Model::from_linkage`].
     pub fn beam_masses(&self, lumped: bool) -> Vec<LinkMass> {
         let mut masses: Vec<LinkMass> = self.links.iter().map(|l| LinkMass::uniform(l.mass_per_length)).collect();
@@ -1301,7 +1301,7 @@ impl Model {
         masses
     }
 
-    /// The rigid position of the moving joint `k` of [`Model::joints`].
+    /// The rigid position of the moving joint `k` of [`Layout::joints`].
     pub fn joint_position(&self, states: &[LinkState], k: usize) -> [f64; 2] {
         let (beam, xi) = self.joint_at[k];
         states[beam].point(xi).pos

@@ -140,7 +140,7 @@ pub struct ModeSample {
     /// Per mode: the share of its kinetic energy (φᵀMφ = 1) in each link's elements; the
     /// rest is in the lumped masses.
     pub link_energy: Vec<Vec<f64>>,
-    /// Per mode: the M-orthonormal shape in all global DOFs (see [`Model::labels`]).
+    /// Per mode: the M-orthonormal shape in all global DOFs (see [`crate::assembly::Layout::labels`]).
     pub shapes: Vec<Vec<f64>>,
 }
 
