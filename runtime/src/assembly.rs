@@ -226,7 +226,7 @@ fn rigid_point(st: &LinkState, p: Vec2) -> [Vec2; 3] {
 }
 
 /// One term of a [`JointRow::Trig`]: `(a + b cos θ + c sin θ) · S[dof]`, θ the angle of beam
-/// `link` (an index into [`Model::links`]).
+/// `link` (an index into [`Layout::links`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrigTerm {
     pub dof: usize,
@@ -255,7 +255,7 @@ pub enum GuideShape {
 /// guide's own displacement there, at the contact point the rigid motion has now.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Contact {
-    /// The guide beam (index into [`Model::links`]) and its line, through `point` at `angle`
+    /// The guide beam (index into [`Layout::links`]) and its line, through `point` at `angle`
     /// in the beam's frame.
     pub guide: usize,
     pub point: Vec2,
@@ -289,7 +289,7 @@ pub enum JointRow {
 /// See [`JointRow::Embedded`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Embedded {
-    /// The beam (index into [`Model::links`]) and its element kind.
+    /// The beam (index into [`Layout::links`]) and its element kind.
     pub beam: usize,
     pub kind: Kind,
     /// The element that holds the point: start ξ, length, DOFs as [`Element::dofs`].
@@ -454,33 +454,29 @@ impl JointRow {
     }
 }
 
-/// The elastic model: topology, DOFs and constants; see [`Model::assemble`].
+/// The elastic model: topology, DOFs and constants; see [`Model::assemble`]. It is its
+/// [`Layout`] and the motion that moves it; the layout's fields read through it
+/// (`model.links`, `model.dofs`, …, by `Deref`, so that every user of a field stays as it was).
 #[derive(Clone, Debug)]
 pub struct Model {
     /// The rigid motion the links ride on: the closed forms of a shorthand mechanism, or the
     /// generic kinematics of any linkage, tabulated ([`crate::motion`]).
     pub mechanism: Motion,
-    pub links: Vec<Link>,
-    pub elements: Vec<Element>,
-    pub lumped: Vec<LumpedMass>,
-    /// Global DOFs (before any condensation).
-    pub dofs: usize,
-    /// Labels of the DOFs, e.g. `A.U`, `coupler[0].w'`.
-    pub labels: Vec<String>,
-    /// The crank-root slope DOF, when the drive leaves it in the model.
-    pub drive_dof: Option<usize>,
-    /// Torsional stiffness and inertia of a compliant drive.
-    pub drive_spring: Option<(f64, f64)>,
-    /// Moving joint (node group) name → its (U, V) DOFs.
-    pub joints: Vec<(&'static str, [Option<usize>; 2])>,
-    /// Per entry of `joints`: the beam end its rigid position is read from, (beam, ξ).
-    pub joint_at: Vec<(usize, f64)>,
-    /// Sliders on a ground guide that does not run along an axis: n · (U, V) = 0 for the
-    /// (U, V) DOFs of the slider's node group and the guide's normal n (a constraint row).
-    pub guides: Vec<([usize; 2], [f64; 2])>,
-    /// The conditions of joints on brackets and of sliders on moving guides, with
-    /// coefficients that move with the links (constraint rows, see [`JointRow`]).
-    pub joint_rows: Vec<JointRow>,
+    /// Links, elements, DOFs, lumped masses and joints, from the topology ([`Layout::new`]).
+    pub layout: Layout,
+}
+
+impl std::ops::Deref for Model {
+    type Target = Layout;
+    fn deref(&self) -> &Layout {
+        &self.layout
+    }
+}
+
+impl std::ops::DerefMut for Model {
+    fn deref_mut(&mut self) -> &mut Layout {
+        &mut self.layout
+    }
 }
 
 /// What the topology leaves to the scene's `[model]` and `[drive]` tables.
@@ -551,14 +547,34 @@ fn rigid_body_axial_force(terms: &Terms) -> bool {
 /// Standard gravity, for weights given in force units.
 pub const STANDARD_GRAVITY: f64 = 9.806_65;
 
+/// Why the elastic model of a linkage could not be built ([`Model::new`], [`Model::from_linkage`]).
+/// The messages are those the `ked` binary prints.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// A shorthand scene did not expand into a valid linkage ([`crate::topology::shorthand::expand`]).
+    #[error("{0}")]
+    Topology(String),
+    /// The linkage has no drive whose law gives an angle at t = 0 (no drive, or a table that
+    /// starts later).
+    #[error("the linkage has no drive that starts at t = 0")]
+    NoStartingDrive,
+    /// The kinematics fails at the start configuration.
+    #[error(transparent)]
+    Kinematics(#[from] crate::kinematics::KinematicsError),
+    /// The topology's elastic layout is refused ([`Layout::new`]: a joint or link the elastic
+    /// model does not take yet, named, or link states that do not fit the topology).
+    #[error("{0}")]
+    Layout(String),
+}
+
 impl Model {
     /// Builds the model of a validated scene: its shorthand (`fourbar`, `slider-crank`,
     /// `driven-link`) expands into the general topology ([`crate::topology::shorthand::expand`])
     /// and the model is built from that, by [`Model::from_linkage`]; `mechanism` gives the
     /// link states at every instant (a shorthand's closed forms, or the generic kinematics
     /// tabulated, [`crate::motion`]). A general scene's linkage is read from its tables.
-    pub fn new(scene: &Scene, mechanism: impl Into<Motion>) -> Result<Model, String> {
-        let linkage = crate::topology::shorthand::expand(scene)?;
+    pub fn new(scene: &Scene, mechanism: impl Into<Motion>) -> Result<Model, ModelError> {
+        let linkage = crate::topology::shorthand::expand(scene).map_err(ModelError::Topology)?;
         Model::from_linkage(&linkage, &ModelOptions::of_scene(scene), mechanism.into())
     }
 }
@@ -598,14 +614,14 @@ impl Model {
     ///   the guide's at the contact the rigid motion has now, one [`JointRow::Contact`] row.
     /// - **Sliders constrain the normal displacement**: a prismatic joint on a ground guide at
     ///   angle α holds −U sin α + V cos α = 0 for its group (U or V itself is left out when the
-    ///   guide runs along an axis; otherwise a constraint row, see [`Model::guides`]).
+    ///   guide runs along an axis; otherwise a constraint row, see [`Layout::guides`]).
     /// - **Drives**: the root slope of a link driven from the ground is held (rigid), free, or
     ///   on a torsional spring and flywheel (compliant); a rigid beam rigidly driven from a
     ///   ground pin cannot move elastically at all, and fixes every node group it touches.
     /// - **Rigid links** keep one element and get their rigid-body conditions in
     ///   `constraints`.
     /// - **Lumped masses** sit on the link [`Linkage::mass_carrier`] names (a block's own mass
-    ///   on its point), moved to the beam end of their node group ([`Model::lumped`]).
+    ///   on its point), moved to the beam end of their node group ([`Layout::lumped`]).
     ///
     /// `mechanism` gives the link states of the beams, in the linkage's order of beams (the
     /// generic motion then those of the blocks); the lengths must agree with the topology's.
@@ -618,29 +634,16 @@ impl Model {
     /// sliding on a moving guide, flexible guides whose line is not their axis, and drives
     /// relative to a moving link other than rigid ones between two pinned beams (such a drive
     /// locks the pin's relative rotation: the two sections there share w', as at a weld).
-    pub fn from_linkage(linkage: &Linkage, options: &ModelOptions, mechanism: Motion) -> Result<Model, String> {
+    pub fn from_linkage(linkage: &Linkage, options: &ModelOptions, mechanism: Motion) -> Result<Model, ModelError> {
         let start_crank = match linkage.drives.first().map(|d| d.law.at(0.0)) {
             Some(Some([a, _, _])) => a,
-            _ => return Err("the linkage has no drive that starts at t = 0".into()),
+            _ => return Err(ModelError::NoStartingDrive),
         };
-        let link_states = mechanism.solve(CrankState::new(start_crank, 0.0, 0.0)).map_err(|e| e.to_string())?;
+        let link_states = mechanism.solve(CrankState::new(start_crank, 0.0, 0.0))?;
         let beams = linkage.links.iter().filter(|l| l.beam().is_some()).count();
         let lengths: Vec<f64> = link_states.iter().take(beams).map(|s| s.length).collect();
-        let l = Layout::new(linkage, options, Some(&lengths))?;
-        Ok(Model {
-            mechanism,
-            links: l.links,
-            elements: l.elements,
-            lumped: l.lumped,
-            dofs: l.dofs,
-            labels: l.labels,
-            drive_dof: l.drive_dof,
-            drive_spring: l.drive_spring,
-            joints: l.joints,
-            joint_at: l.joint_at,
-            guides: l.guides,
-            joint_rows: l.joint_rows,
-        })
+        let layout = Layout::new(linkage, options, Some(&lengths)).map_err(ModelError::Layout)?;
+        Ok(Model { mechanism, layout })
     }
 }
 
@@ -652,13 +655,23 @@ pub struct Layout {
     pub links: Vec<Link>,
     pub elements: Vec<Element>,
     pub lumped: Vec<LumpedMass>,
+    /// Global DOFs (before any condensation).
     pub dofs: usize,
+    /// Labels of the DOFs, e.g. `A.U`, `coupler[0].w'`.
     pub labels: Vec<String>,
+    /// The crank-root slope DOF, when the drive leaves it in the model.
     pub drive_dof: Option<usize>,
+    /// Torsional stiffness and inertia of a compliant drive.
     pub drive_spring: Option<(f64, f64)>,
+    /// Moving joint (node group) name → its (U, V) DOFs.
     pub joints: Vec<(&'static str, [Option<usize>; 2])>,
+    /// Per entry of `joints`: the beam end its rigid position is read from, (beam, ξ).
     pub joint_at: Vec<(usize, f64)>,
+    /// Sliders on a ground guide that does not run along an axis: n · (U, V) = 0 for the
+    /// (U, V) DOFs of the slider's node group and the guide's normal n (a constraint row).
     pub guides: Vec<([usize; 2], [f64; 2])>,
+    /// The conditions of joints on brackets and of sliders on moving guides, with
+    /// coefficients that move with the links (constraint rows, see [`JointRow`]).
     pub joint_rows: Vec<JointRow>,
 }
 
@@ -1271,7 +1284,7 @@ impl Layout {
 
 impl Model {
     /// The rigid-body masses of the beams for the inverse dynamics: μ from the section, and
-    /// the lumped masses (when `lumped`) at the beam ends [`Model::lumped`] puts them on —
+    /// the lumped masses (when `lumped`) at the beam ends [`Layout::lumped`] puts them on —
     /// the one rule, [`Linkage::mass_carrier`], applied once in [`Model::from_linkage`].
     pub fn beam_masses(&self, lumped: bool) -> Vec<LinkMass> {
         let mut masses: Vec<LinkMass> = self.links.iter().map(|l| LinkMass::uniform(l.mass_per_length)).collect();
@@ -1288,7 +1301,7 @@ impl Model {
         masses
     }
 
-    /// The rigid position of the moving joint `k` of [`Model::joints`].
+    /// The rigid position of the moving joint `k` of [`Layout::joints`].
     pub fn joint_position(&self, states: &[LinkState], k: usize) -> [f64; 2] {
         let (beam, xi) = self.joint_at[k];
         states[beam].point(xi).pos
@@ -1893,17 +1906,7 @@ points",
         ));
         Ok(Model {
             mechanism: placeholder,
-            links: l.links,
-            elements: l.elements,
-            lumped: l.lumped,
-            dofs: l.dofs,
-            labels: l.labels,
-            drive_dof: l.drive_dof,
-            drive_spring: l.drive_spring,
-            joints: l.joints,
-            joint_at: l.joint_at,
-            guides: l.guides,
-            joint_rows: l.joint_rows,
+            layout: l,
         })
     }
 

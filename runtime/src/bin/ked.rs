@@ -276,9 +276,10 @@ enum Command {
         /// Crank angles (degrees) at which the lowest modes are drawn as deformed linkages.
         #[arg(long, value_delimiter = ',', default_value = "0,90,180,270")]
         shapes_at: Vec<f64>,
-        /// How many of the lowest modes to draw at each of those angles.
-        #[arg(long, default_value_t = 3)]
-        shape_count: usize,
+        /// How many of the lowest modes to draw at each of those angles [default: 3, or
+        /// --count if fewer].
+        #[arg(long)]
+        shape_count: Option<usize>,
         /// Also write the drawn mode shapes as VTK poly-lines (shapes.pvd and one .vtp each).
         #[arg(long)]
         vtk: bool,
@@ -391,13 +392,16 @@ enum Command {
         #[arg(long)]
         chart_dir: Option<PathBuf>,
     },
-    /// Rigid-link dynamics by finite elements (thesis Ch. IV): joint forces, the internal
-    /// forces and moments along each link and the input torque through one turn at the
-    /// scene's speed, as CSV and SVG in the output directory (written atomically).
+    /// Rigid-link dynamics: a four-bar by finite elements (thesis Ch. IV): joint forces, the
+    /// internal forces and moments along each link and the input torque through one turn at
+    /// the scene's speed, as CSV and SVG; any other linkage (a slider-crank, a driven link, a
+    /// `[[link]]` scene) by the generic inverse dynamics: every joint's reaction, every drive's
+    /// torque and the power balance over the run's period (a spin-up: its ramp and a turn), as
+    /// forces.csv. Written atomically into the output directory.
     Forces {
-        /// The scene file (a four-bar).
+        /// The scene file (any linkage; a four-bar through the thesis' rigid elements).
         scene: PathBuf,
-        /// Rigid elements per link (1 to 32).
+        /// Rigid elements per link (1 to 32; the four-bar only).
         #[arg(long, default_value_t = 2)]
         elements_per_link: usize,
         /// Crank-angle step, degrees.
@@ -698,12 +702,15 @@ fn run(cli: Cli) -> Result<ExitCode, Failure> {
         } => {
             let file = path.display().to_string();
             let scene = ked_runtime::scene::Scene::load(&path)?;
-            if scene.is_linkage() {
-                // Any linkage: the generic inverse dynamics over the run's period.
+            if !matches!(scene.mechanism, ked_runtime::scene::MechanismSpec::Fourbar { .. }) {
+                // Any linkage but the four-bar (a general scene, a shorthand slider-crank or
+                // driven link): the generic inverse dynamics over the run's period. The four-bar
+                // keeps the rigid-element forces of the thesis below (the generic ones agree
+                // with them, see linkage_outputs' tests).
                 ked_runtime::output_dir::check(&out, &[&path])?;
                 let s = ked_runtime::linkage_outputs::write_forces(&scene, &out, step_deg).map_err(|e| Failure::from(e).in_file(&file))?;
                 println!(
-                    "{file}: {} configurations over one period, generic inverse dynamics; power balance within {:.1e} of the peak drive power",
+                    "{file}: {} configurations, generic inverse dynamics; power balance within {:.1e} of the peak drive power",
                     s.rows, s.power_balance
                 );
                 for (name, t) in &s.peak_torque {
@@ -1189,11 +1196,12 @@ fn stability(path: &std::path::Path, rpm: &str, out: &std::path::Path, threads: 
     Ok(ExitCode::SUCCESS)
 }
 
-fn modes(path: &std::path::Path, out: &std::path::Path, step_deg: f64, count: usize, shapes: (&[f64], usize, bool)) -> Result<ExitCode, Failure> {
+fn modes(path: &std::path::Path, out: &std::path::Path, step_deg: f64, count: usize, shapes: (&[f64], Option<usize>, bool)) -> Result<ExitCode, Failure> {
     if count == 0 || count > 64 {
         return Err(input(format!("--count {count}: must be 1 to 64")));
     }
     let (at, shape_count, vtk) = shapes;
+    let shape_count = shape_count.unwrap_or(count.min(3));
     if at.len() > 36 || shape_count == 0 || shape_count > count {
         return Err(input(format!(
             "--shapes-at takes at most 36 crank angles (got {}) and --shape-count 1 to --count = {count} (got {shape_count})",
