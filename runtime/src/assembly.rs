@@ -20,8 +20,8 @@ use crate::integrators::SparseMatrices;
 use crate::inverse_dynamics::LinkMass;
 use crate::kinematics::{CrankState, LinkState};
 use crate::motion::Motion;
-use crate::scene::{DriveMode, Scene};
-use crate::topology::{Body, JointKind, LinkKind, Linkage, MassAt, Vec2};
+use crate::scene::Scene;
+use crate::topology::{Body, DriveHold, JointKind, LinkKind, Linkage, MassAt, Vec2};
 
 /// The element orders the runtime can assemble (the checked-in kernels).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -467,10 +467,11 @@ pub struct Model {
     pub dofs: usize,
     /// Labels of the DOFs, e.g. `A.U`, `coupler[0].w'`.
     pub labels: Vec<String>,
-    /// The crank-root slope DOF, when the drive leaves it in the model.
+    /// The crank-root slope DOF (the first drive's, from the ground), when the drive leaves
+    /// it in the model.
     pub drive_dof: Option<usize>,
-    /// Torsional stiffness and inertia of a compliant drive.
-    pub drive_spring: Option<(f64, f64)>,
+    /// Every drive's hold and the slope DOFs it acts on ([`DriveDofs`]).
+    pub drives: Vec<DriveDofs>,
     /// Moving joint (node group) name → its (U, V) DOFs.
     pub joints: Vec<(&'static str, [Option<usize>; 2])>,
     /// Per entry of `joints`: the beam end its rigid position is read from, (beam, ξ).
@@ -489,9 +490,31 @@ pub struct ModelOptions {
     /// The element of a beam that does not name one.
     pub element: String,
     pub elements_per_link: usize,
-    pub drive_mode: DriveMode,
-    /// Torsional stiffness and inertia of a compliant drive.
-    pub drive_spring: Option<(f64, f64)>,
+}
+
+/// A drive in the elastic model: its hold and the slope DOFs (w') of the sections it acts on
+/// — the driven link's and the reference link's at their pin (`None`: the ground, or a
+/// section held); a rigid drive between two links shares one DOF for both.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DriveDofs {
+    pub name: &'static str,
+    pub hold: DriveHold,
+    /// The driven section's and the reference section's slope DOFs.
+    pub dofs: [Option<usize>; 2],
+    /// The driven beam (index into [`Model::links`]; `None`: a block), whose angular
+    /// acceleration loads a compliant drive's flywheel.
+    pub beam: Option<usize>,
+}
+
+impl DriveDofs {
+    /// The relative spring's 2 × 2 block, when it couples two DOFs (otherwise it sits on one
+    /// diagonal, [`Model::assemble`]).
+    fn coupled(&self) -> Option<[usize; 2]> {
+        match (self.hold, self.dofs) {
+            (DriveHold::Compliant { .. }, [Some(a), Some(b)]) if a != b => Some([a, b]),
+            _ => None,
+        }
+    }
 }
 
 /// A `&'static str` for a name the model shows (labels, CSV columns): the names of links and
@@ -564,16 +587,12 @@ impl Model {
 }
 
 impl ModelOptions {
-    /// The options a scene's `[model]` and `[drive]` (a general scene: its drives' `mode`) set.
+    /// The options a scene's `[model]` sets (each drive's hold is the topology's,
+    /// [`crate::topology::Drive::hold`]: a shorthand's from its `[drive]`).
     pub fn of_scene(scene: &Scene) -> ModelOptions {
         ModelOptions {
             element: scene.model.element.clone(),
             elements_per_link: scene.model.elements_per_link,
-            drive_mode: scene.drive.mode,
-            drive_spring: match scene.drive.mode {
-                DriveMode::Compliant => Some((scene.drive.stiffness.map_or(0.0, |q| q.0), scene.drive.inertia.map_or(0.0, |q| q.0))),
-                _ => None,
-            },
         }
     }
 }
@@ -635,7 +654,7 @@ impl Model {
             dofs: l.dofs,
             labels: l.labels,
             drive_dof: l.drive_dof,
-            drive_spring: l.drive_spring,
+            drives: l.drives,
             joints: l.joints,
             joint_at: l.joint_at,
             guides: l.guides,
@@ -655,7 +674,7 @@ pub struct Layout {
     pub dofs: usize,
     pub labels: Vec<String>,
     pub drive_dof: Option<usize>,
-    pub drive_spring: Option<(f64, f64)>,
+    pub drives: Vec<DriveDofs>,
     pub joints: Vec<(&'static str, [Option<usize>; 2])>,
     pub joint_at: Vec<(usize, f64)>,
     pub guides: Vec<([usize; 2], [f64; 2])>,
@@ -798,29 +817,53 @@ impl Layout {
                 turn_parent[a.max(b)] = a.min(b);
             }
         }
-        // A rigid drive between two moving beams locks their relative rotation at the pin that
-        // joins them: their sections there turn together, as at a weld.
-        for d in &linkage.drives {
-            let Body::Link(r) = d.relative_to else { continue };
-            let (driven, reference) = (Body::Link(d.link), Body::Link(r));
-            let pin =
-                linkage.joints.iter().zip(&joint_sites).find(|(j, _)| {
-                    j.kind == JointKind::Revolute && ((j.a.body, j.b.body) == (driven, reference) || (j.a.body, j.b.body) == (reference, driven))
-                });
-            let beams_both = linkage.links[d.link].beam().is_some() && linkage.links[r].beam().is_some();
-            match (options.drive_mode, pin) {
-                (DriveMode::Free, _) => {}
-                (DriveMode::Rigid, Some((_, s))) if beams_both => {
-                    let (a, b) = (root(&mut turn_parent, s[0]), root(&mut turn_parent, s[1]));
+        // A drive acts at the pin between the driven link and its reference (the ground or a
+        // link): a rigid or compliant one on the driven beam's section there, which must be a
+        // node of the beam. A rigid drive between two moving beams locks their relative
+        // rotation at that pin (their sections turn together, as at a weld); a compliant one
+        // couples the two sections' rotations through its spring, and both carry its moment.
+        // Per drive: the sites of the driven and the reference section (a compliant relative
+        // drive), for the spring once the slope DOFs exist.
+        let mut spring_sites: Vec<Option<[usize; 2]>> = vec![None; linkage.drives.len()];
+        for (di, d) in linkage.drives.iter().enumerate() {
+            if d.hold == DriveHold::Free {
+                continue;
+            }
+            let driven = Body::Link(d.link);
+            let reference_name = match d.relative_to {
+                Body::Ground => "the ground",
+                Body::Link(r) => linkage.links[r].name.as_str(),
+            };
+            let refuse = |why: String| {
+                Err(format!(
+                    "drive '{}': {why} ('{}' relative to {}{reference_name}{}, mode {}); give mode = \"free\" to leave its rotation free",
+                    d.name,
+                    linkage.links[d.link].name,
+                    if d.relative_to == Body::Ground { "" } else { "'" },
+                    if d.relative_to == Body::Ground { "" } else { "'" },
+                    d.hold.name()
+                ))
+            };
+            if linkage.links[d.link].beam().is_none() || matches!(d.relative_to, Body::Link(r) if linkage.links[r].beam().is_none()) {
+                return refuse("the elastic model holds the sections of beams only (a block has no elastic rotation)".into());
+            }
+            let pin = linkage.joints.iter().zip(&joint_sites).find(|(j, _)| {
+                j.kind == JointKind::Revolute && ((j.a.body, j.b.body) == (driven, d.relative_to) || (j.a.body, j.b.body) == (d.relative_to, driven))
+            });
+            let Some((j, s)) = pin else {
+                return refuse("a rigid or compliant drive acts at the pin that joins the two links, and they share none".into());
+            };
+            let [at_driven, at_reference] = if j.a.body == driven { [s[0], s[1]] } else { [s[1], s[0]] };
+            if [at_driven, at_reference].iter().any(|&site| brackets.iter().any(|b| b.0 == site) || embedded.iter().any(|e| e.0 == site)) {
+                return refuse(format!("the elastic model holds a section at a node of a beam's axis, and joint '{}' is off its beam's nodes", j.name));
+            }
+            match (d.hold, d.relative_to) {
+                (_, Body::Ground) => {}
+                (DriveHold::Rigid, _) => {
+                    let (a, b) = (root(&mut turn_parent, at_driven), root(&mut turn_parent, at_reference));
                     turn_parent[a.max(b)] = a.min(b);
                 }
-                _ => {
-                    return Err(format!(
-                        "drive '{}': a drive relative to a moving link is in the elastic model only rigid, between two beams pinned to each other \
-                         (here '{}' relative to '{}', drive mode {:?})",
-                        d.name, linkage.links[d.link].name, linkage.links[r].name, options.drive_mode
-                    ))
-                }
+                _ => spring_sites[di] = Some([at_driven, at_reference]),
             }
         }
         let group: Vec<usize> = (0..sites.len()).map(|i| root(&mut parent, i)).collect();
@@ -830,12 +873,13 @@ impl Layout {
         // A rigid beam rigidly driven from a ground pin is elastically fixed, and so is every
         // group it touches.
         let ground_driven = |i: usize| linkage.drives.iter().position(|d| d.link == i && d.relative_to == Body::Ground);
+        let rigidly_ground_driven = |i: usize| ground_driven(i).is_some_and(|d| linkage.drives[d].hold == DriveHold::Rigid);
         let fixed_beam: Vec<bool> = beams
             .iter()
             .enumerate()
             .map(|(b, &i)| {
                 let rigid = matches!(linkage.links[i].kind, LinkKind::Beam { flexible: false, .. });
-                rigid && options.drive_mode == DriveMode::Rigid && ground_driven(i).is_some() && beam_ends[b].iter().any(|&s| grounded(group[s]))
+                rigid && rigidly_ground_driven(i) && beam_ends[b].iter().any(|&s| grounded(group[s]))
             })
             .collect();
         let beam_of = |link: usize| beams.iter().position(|&i| i == link).expect("brackets are on beams");
@@ -852,7 +896,7 @@ impl Layout {
                     && (sites[i].0 == Body::Ground
                         || beam_ends.iter().enumerate().any(|(b, ends)| {
                             ends.contains(&i)
-                                && (fixed_beam[b] || options.drive_mode == DriveMode::Rigid && ground_driven(beams[b]).is_some() && grounded(group[i]))
+                                && (fixed_beam[b] || rigidly_ground_driven(beams[b]) && grounded(group[i]))
                         }))
             })
         };
@@ -889,6 +933,12 @@ impl Layout {
         let mut links = Vec::new();
         let mut elements = Vec::new();
         let mut drive_dof = None;
+        // Per site of a beam's node: the node's slope DOF (for the drives' springs), and per
+        // drive from the ground its driven section's.
+        let mut site_slope: Vec<Option<usize>> = vec![None; sites.len()];
+        let mut ground_slope: Vec<Option<usize>> = vec![None; linkage.drives.len()];
+        // The sections a compliant relative drive's spring loads with a moment.
+        let spring_loaded = |site: usize| spring_sites.iter().flatten().any(|s| s.contains(&site));
         // Per welded rotation (by its union's root): its one slope DOF, once allocated.
         let mut turn_dofs: Vec<Option<Option<usize>>> = vec![None; sites.len()];
         let mut beam_nodes: Vec<Vec<Vec<Option<usize>>>> = Vec::with_capacity(beams.len());
@@ -919,7 +969,7 @@ impl Layout {
             }
             let k = kind.continuity();
             let first = elements.len();
-            let driven = ground_driven(li).map(|d| d == 0);
+            let driven = ground_driven(li);
             // Node DOFs along the link: (U, V) then w', …, w^(k).
             let mut node_dofs: Vec<Vec<Option<usize>>> = Vec::with_capacity(n + 1);
             let mut free_end = false;
@@ -939,7 +989,7 @@ impl Layout {
                 let at_ground = g.is_some_and(grounded);
                 // A weld or a bracket's arm loads the node with a moment: no w'' = 0 there.
                 let weld = site.filter(|&s| welded(s));
-                let carries_moment = weld.is_some() || brackets.iter().any(|b| b.1 == li && b.2 == node);
+                let carries_moment = weld.is_some() || brackets.iter().any(|b| b.1 == li && b.2 == node) || site.is_some_and(spring_loaded);
                 match g {
                     Some(g) => {
                         let uv = match group_dofs[g] {
@@ -992,9 +1042,9 @@ impl Layout {
                 for order in 1..=k {
                     let fixed = match g {
                         _ if fixed_beam[j] => true,
-                        Some(_) if at_ground && driven.is_some() => match options.drive_mode {
-                            DriveMode::Rigid => order == 1,
-                            DriveMode::Free | DriveMode::Compliant => false,
+                        Some(_) if at_ground && driven.is_some() => match driven.map(|d| linkage.drives[d].hold) {
+                            Some(DriveHold::Rigid) => order == 1,
+                            _ => false,
                         },
                         // A pin carries no moment: w'' = 0 (Fig. 22); also at a free end.
                         Some(_) if is_end && !carries_moment => order == 2,
@@ -1003,7 +1053,7 @@ impl Layout {
                         None => false,
                     } || rigid && order >= 2;
                     if at_ground && driven.is_some() && order == 1 {
-                        clamped_root = options.drive_mode == DriveMode::Rigid;
+                        clamped_root = driven.is_some_and(|d| linkage.drives[d].hold == DriveHold::Rigid);
                     }
                     let label = format!("{name}[{node}].w{}", "'".repeat(order));
                     let dof = match weld {
@@ -1020,8 +1070,14 @@ impl Layout {
                         _ if fixed => None,
                         _ => Some(alloc(label, &mut labels)),
                     };
-                    if at_ground && driven == Some(true) && order == 1 {
-                        drive_dof = dof;
+                    if let (true, Some(d), 1) = (at_ground, driven, order) {
+                        ground_slope[d] = dof;
+                        if d == 0 {
+                            drive_dof = dof;
+                        }
+                    }
+                    if let (Some(s), 1) = (site, order) {
+                        site_slope[s] = dof;
                     }
                     d.push(dof);
                 }
@@ -1253,6 +1309,22 @@ impl Layout {
                 }
             }
         }
+        let drives = linkage
+            .drives
+            .iter()
+            .enumerate()
+            .map(|(di, d)| DriveDofs {
+                name: intern(&d.name),
+                hold: d.hold,
+                dofs: match (d.relative_to, spring_sites[di]) {
+                    (Body::Ground, _) => [ground_slope[di], None],
+                    (_, Some([a, b])) => [site_slope[a], site_slope[b]],
+                    // A rigid relative drive shares one slope; a free one holds nothing.
+                    (Body::Link(_), None) => [None, None],
+                },
+                beam: beams.iter().position(|&b| b == d.link),
+            })
+            .collect();
         Ok(Layout {
             links,
             elements,
@@ -1260,7 +1332,7 @@ impl Layout {
             dofs: next,
             labels,
             drive_dof,
-            drive_spring: options.drive_spring,
+            drives,
             joints,
             joint_at,
             guides,
@@ -1376,9 +1448,40 @@ impl Model {
                 }
             }
         }
-        if let (Some(d), Some((k, j))) = (self.drive_dof, self.drive_spring) {
-            out.add_diagonal(Part::Stiffness, d, k);
-            out.add_diagonal(Part::Mass, d, j);
+        // Compliant drives: the spring k between the drive and the driven section (from the
+        // ground: on its slope; relative to a link: on the difference of the two sections'
+        // slopes at the pin), the flywheel J on the driven section, which turns with the
+        // driven link: ½J(θ̇ + ẇ')² puts J in M and −J θ̈ in f.
+        let mut coupling = self.elements.len();
+        for d in &self.drives {
+            let DriveHold::Compliant { stiffness: k, inertia: j } = d.hold else { continue };
+            let alpha = d.beam.map_or(0.0, |b| states[b].alpha);
+            match (d.coupled(), d.dofs) {
+                (Some([a, b]), _) => {
+                    let stiffness = [[k, -k], [-k, k]];
+                    let (mass, damping) = ([[j, 0.0], [0.0, 0.0]], [[0.0; 2]; 2]);
+                    out.add_element(coupling, &[(0, a), (1, b)], [&mass, &damping, &stiffness]);
+                    coupling += 1;
+                    if terms.rigid_body_load {
+                        out.force()[a] -= j * alpha;
+                    }
+                }
+                (None, [driven, reference]) => {
+                    if let Some(a) = driven {
+                        if reference.is_none() {
+                            out.add_diagonal(Part::Stiffness, a, k);
+                        }
+                        out.add_diagonal(Part::Mass, a, j);
+                        if terms.rigid_body_load {
+                            out.force()[a] -= j * alpha;
+                        }
+                    }
+                    // (Both sections on one DOF turn together: the spring does not stretch.)
+                    if let Some(b) = reference.filter(|_| driven.is_none()) {
+                        out.add_diagonal(Part::Stiffness, b, k);
+                    }
+                }
+            }
         }
     }
 
@@ -1436,7 +1539,11 @@ impl Model {
     /// The sparsity pattern of the assembled matrices (every element couples its free DOFs)
     /// and where each element's blocks go in it, for [`SparseAssembled`].
     pub fn sparse_layout(&self) -> Result<SparseLayout, String> {
-        let blocks: Vec<Vec<usize>> = self.elements.iter().map(|el| el.free.iter().map(|&(_, g)| g).collect()).collect();
+        // The elements' blocks, then the 2 × 2 blocks of the drives' springs between two
+        // sections (in the order [`Model::assemble`] adds them).
+        let blocks: Vec<Vec<usize>> = (self.elements.iter().map(|el| el.free.iter().map(|&(_, g)| g).collect()))
+            .chain(self.drives.iter().filter_map(DriveDofs::coupled).map(|p| p.to_vec()))
+            .collect();
         let (pattern, positions) = Pattern::from_blocks(self.dofs, &blocks)?;
         Ok(SparseLayout { pattern, positions })
     }
@@ -1700,8 +1807,6 @@ mod tests {
         ModelOptions {
             element: "quintic".into(),
             elements_per_link: 1,
-            drive_mode: DriveMode::Rigid,
-            drive_spring: None,
         }
     }
 
@@ -1899,7 +2004,7 @@ points",
             dofs: l.dofs,
             labels: l.labels,
             drive_dof: l.drive_dof,
-            drive_spring: l.drive_spring,
+            drives: l.drives,
             joints: l.joints,
             joint_at: l.joint_at,
             guides: l.guides,
@@ -2114,11 +2219,9 @@ angle = "135 deg"
         }
     }
 
-    /// A rigid motor between two beams locks their pin: the model of an arm whose forearm is
-    /// driven relative to the upper arm is that of the two welded at the drive's angle.
-    #[test]
-    fn a_rigid_drive_relative_to_a_moving_beam_is_a_weld_at_its_pin() {
-        let driven = r#"
+    /// A two-link arm: the upper arm driven from the ground at the shoulder, the forearm
+    /// relative to the upper arm at the elbow.
+    const ARM: &str = r#"
 title = "two-link arm"
 [material]
 density = "2700 kg/m^3"
@@ -2151,6 +2254,25 @@ relative_to = "upper"
 speed = "30 rpm"
 start_angle = "30 deg"
 "#;
+
+    /// The arm with `shoulder` and `elbow` (TOML lines, e.g. `mode = "free"`) added to its
+    /// drives' tables.
+    fn arm(shoulder: &str, elbow: &str) -> Linkage {
+        let text = ARM
+            .replacen("speed = \"60 rpm\"\n", &format!("speed = \"60 rpm\"\n{shoulder}\n"), 1)
+            .replacen("start_angle = \"30 deg\"\n", &format!("start_angle = \"30 deg\"\n{elbow}\n"), 1);
+        linkage(&text, "arm")
+    }
+
+    fn compliant(k: f64, j: f64) -> String {
+        format!("mode = \"compliant\"\nstiffness = \"{k:e} N*m/rad\"\ninertia = \"{j:e} kg*m^2\"")
+    }
+
+    /// A rigid motor between two beams locks their pin: the model of an arm whose forearm is
+    /// driven relative to the upper arm is that of the two welded at the drive's angle.
+    #[test]
+    fn a_rigid_drive_relative_to_a_moving_beam_is_a_weld_at_its_pin() {
+        let driven = ARM;
         let welded = driven
             .replacen("name = \"elbow\"\n", "name = \"elbow\"\ntype = \"weld\"\nangle = \"30 deg\"\n", 1)
             .replacen(
@@ -2168,16 +2290,149 @@ start_angle = "30 deg"
         assert!(elbow(&ma).0.is_some() && elbow(&ma).0 == elbow(&ma).1, "the elbow's sections turn together");
         let (fa, fb) = (frequencies(&ma, states, 5), frequencies(&mb, states, 5));
         assert!(max_relative(&fa, &fb) < 1e-12, "{fa:?} {fb:?}");
-        let compliant = Layout::new(
-            &a,
-            &ModelOptions {
-                drive_mode: DriveMode::Compliant,
-                ..options()
+    }
+
+    /// A compliant drive from the ground spans the rigid and the free drive: its frequencies
+    /// rise with the stiffness k (K grows by k e eᵀ), approach the rigid drive's as O(1/k)
+    /// (the arm's bending stiffness EI/L is ~30 N·m/rad), and on a weak spring the free
+    /// drive's rigid-body mode (zero frequency) becomes the arm's rotation on the spring. (The
+    /// free drive's elastic frequencies are not compared: with K singular the eigensolver
+    /// gives them to ~1e-4 only; the matrices' difference is checked exactly below.)
+    #[test]
+    fn a_compliant_drive_from_the_ground_lies_between_the_rigid_and_the_free_drive() {
+        let states = &states_at(&arm("", ""), &[0.0])[0];
+        let f = |shoulder: &str, count: usize| frequencies(&frozen_model(&arm(shoulder, ""), 3).unwrap(), states, count);
+        let rigid = f("", 6);
+        let (stiff, stiffer) = (f(&compliant(1e7, 0.0), 6), f(&compliant(1e9, 0.0), 6));
+        let (e7, e9) = (max_relative(&stiff, &rigid), max_relative(&stiffer, &rigid));
+        assert!(e9 < 1e-6 && (30.0..300.0).contains(&(e7 / e9)), "O(1/k): {e7:e} at 1e7, {e9:e} at 1e9");
+        assert!(stiff.iter().zip(&rigid).all(|(c, r)| c <= &(r * (1.0 + 1e-12))), "{stiff:?} {rigid:?}");
+        // On a weak spring the free drive's rigid-body mode is the arm's rotation about the
+        // shoulder, ω² = k / I_O (the elbow locked at 30°, I_O of the two uniform beams).
+        let free = f("mode = \"free\"", 6);
+        let k = 1e-4;
+        let soft = f(&compliant(k, 0.0), 2);
+        assert!(free[0].abs() < 1e-5 * free[1], "{free:?}");
+        let rho_a = 2700.0 * 0.025 * 0.004;
+        let (m1, m2, l1, l2) = (rho_a * 0.3, rho_a * 0.2, 0.3, 0.2);
+        let centre = [l1 + 0.5 * l2 * 30f64.to_radians().cos(), 0.5 * l2 * 30f64.to_radians().sin()];
+        let i_o = m1 * l1 * l1 / 3.0 + m2 * l2 * l2 / 12.0 + m2 * (centre[0] * centre[0] + centre[1] * centre[1]);
+        let expected = (k / i_o).sqrt() / std::f64::consts::TAU;
+        assert!((soft[0] / expected - 1.0).abs() < 1e-3, "{} Hz against {expected} Hz", soft[0]);
+        // Between the two, mode by mode (Courant–Fischer: K_free ≤ K_compliant, and the rigid
+        // drive is the constrained limit).
+        let mid = f(&compliant(30.0, 0.0), 6);
+        // (The free drive's side to the eigensolver's 1e-4 on a singular K.)
+        for i in 1..6 {
+            assert!(free[i] <= mid[i] * (1.0 + 2e-4) && mid[i] <= rigid[i] * (1.0 + 1e-12), "mode {i}: {} {} {}", free[i], mid[i], rigid[i]);
+        }
+        // The labels say which DOF the spring holds: the upper arm's slope at the shoulder.
+        let m = frozen_model(&arm(&compliant(30.0, 1e-3), ""), 3).unwrap();
+        let d = &m.drives[0];
+        assert_eq!((d.dofs[0].map(|i| m.labels[i].as_str()), d.dofs[1]), (Some("upper[0].w'"), None));
+        assert_eq!(m.drive_dof, d.dofs[0]);
+        // Its matrices are the free drive's plus k and J on that DOF, and nothing else.
+        let (a, free) = (d.dofs[0].unwrap(), frozen_model(&arm("mode = \"free\"", ""), 3).unwrap());
+        assert_eq!(m.labels, free.labels);
+        let (mut mc, mut mf) = (Assembled::new(m.dofs), Assembled::new(free.dofs));
+        m.assemble(states, &elastic_terms(), &mut mc);
+        free.assemble(states, &elastic_terms(), &mut mf);
+        mf.stiffness[(a, a)] += 30.0;
+        mf.mass[(a, a)] += 1e-3;
+        assert!((&mc.stiffness - &mf.stiffness).amax() <= 1e-14 * mf.stiffness.amax() && (&mc.mass - &mf.mass).amax() <= 1e-14 * mf.mass.amax());
+    }
+
+    /// A compliant drive between two beams is the pin between them plus the spring on the
+    /// difference of the two sections' slopes at the pin, ½k(w'_fore − w'_upper)², and the
+    /// flywheel on the driven section, ½J(θ̇_fore + ẇ'_fore)²: with cubic elements (no w'' to
+    /// hold at a pin) the DOFs are the pin's, and the matrices are the pin's plus that block,
+    /// the force the pin's minus J θ̈_fore on w'_fore.
+    #[test]
+    fn a_compliant_drive_between_two_beams_is_a_pin_plus_its_spring_and_flywheel() {
+        let (k, j) = (250.0, 3e-4);
+        let cubic = |l: &Linkage| {
+            let mut l = l.clone();
+            for link in &mut l.links {
+                if let LinkKind::Beam { element, .. } = &mut link.kind {
+                    *element = Some("cubic".into());
+                }
+            }
+            frozen_model(&l, 2).unwrap()
+        };
+        let (c, pin) = (cubic(&arm("", &compliant(k, j))), cubic(&arm("", "mode = \"free\"")));
+        assert_eq!(c.labels, pin.labels);
+        let label = |m: &Model, i: Option<usize>| i.map(|i| m.labels[i].clone());
+        assert_eq!(
+            [label(&c, c.drives[1].dofs[0]), label(&c, c.drives[1].dofs[1])],
+            [Some("fore[0].w'".to_string()), Some("upper[2].w'".to_string())]
+        );
+        let [a, b] = c.drives[1].dofs.map(Option::unwrap);
+        let mut states = states_at(&arm("", ""), &[0.1])[0].clone();
+        states[1].alpha = 7.0;
+        let terms = Terms {
+            rigid_body_load: true,
+            ..elastic_terms()
+        };
+        let (mut mc, mut mp) = (Assembled::new(c.dofs), Assembled::new(pin.dofs));
+        c.assemble(&states, &terms, &mut mc);
+        pin.assemble(&states, &terms, &mut mp);
+        let mut hand = (mp.stiffness.clone(), mp.mass.clone(), mp.force.clone());
+        for (r, q, v) in [(a, a, k), (b, b, k), (a, b, -k), (b, a, -k)] {
+            hand.0[(r, q)] += v;
+        }
+        hand.1[(a, a)] += j;
+        hand.2[a] -= j * states[1].alpha;
+        let close = |x: &DMatrix<f64>, y: &DMatrix<f64>| (x - y).amax() <= 1e-14 * y.amax();
+        assert!(close(&mc.stiffness, &hand.0) && close(&mc.mass, &hand.1), "K or M differs from the pin's plus the spring");
+        assert!((&mc.force - &hand.2).amax() <= 1e-14 * hand.2.amax(), "{} {}", mc.force, hand.2);
+        // The sparse pattern holds the coupling: the same matrices on the sparse path.
+        let layout = c.sparse_layout().unwrap();
+        use crate::integrators::sparse::SparseMatrix;
+        let mut sparse = crate::integrators::SparseMatrices {
+            mass: SparseMatrix::zeros(&layout.pattern),
+            damping: SparseMatrix::zeros(&layout.pattern),
+            stiffness: SparseMatrix::zeros(&layout.pattern),
+        };
+        let mut force = DVector::zeros(c.dofs);
+        c.assemble(
+            &states,
+            &terms,
+            &mut SparseAssembled {
+                layout: &layout,
+                matrices: &mut sparse,
+                force: &mut force,
             },
-            None,
-        )
-        .unwrap_err();
-        assert!(compliant.contains("elbow-motor"), "{compliant}");
+        );
+        assert!(close(&sparse.stiffness.to_dense(), &mc.stiffness) && close(&sparse.mass.to_dense(), &mc.mass));
+    }
+
+    /// A compliant drive between two beams spans the rigid one (their pin locked, as a weld)
+    /// and the free one (a plain pin): O(1/k) to the rigid drive's frequencies, and on a weak
+    /// spring the pin's swinging mode on the spring (cubic elements, where the spring frees no
+    /// w'' and the DOFs are the pin's).
+    #[test]
+    fn a_compliant_drive_between_two_beams_lies_between_the_rigid_and_the_free_drive() {
+        let states = &states_at(&arm("", ""), &[0.0])[0];
+        let f = |elbow: &str| frequencies(&frozen_model(&arm("", elbow), 3).unwrap(), states, 6);
+        let rigid = f("");
+        let (e7, e9) = (max_relative(&f(&compliant(1e7, 0.0)), &rigid), max_relative(&f(&compliant(1e9, 0.0)), &rigid));
+        assert!(e9 < 1e-6 && (30.0..300.0).contains(&(e7 / e9)), "O(1/k): {e7:e} at 1e7, {e9:e} at 1e9");
+        let cubic = |elbow: &str| {
+            let mut l = arm("", elbow);
+            for link in &mut l.links {
+                if let LinkKind::Beam { element, .. } = &mut link.kind {
+                    *element = Some("cubic".into());
+                }
+            }
+            frequencies(&frozen_model(&l, 3).unwrap(), states, 6)
+        };
+        // On a weak spring the pin's rigid-body mode (the forearm swinging on the elbow, the
+        // shoulder held) turns into the forearm's rotation on the spring, ω² = k / (m L²/3).
+        let (pin, k) = (cubic("mode = \"free\""), 1e-4);
+        let soft = cubic(&compliant(k, 0.0));
+        let (m, l) = (2700.0 * 0.025 * 0.004 * 0.2, 0.2);
+        let expected = (k / (m * l * l / 3.0)).sqrt() / std::f64::consts::TAU;
+        assert!(pin[0].abs() < 1e-5 * pin[1] && (soft[0] / expected - 1.0).abs() < 1e-3, "{soft:?} {pin:?}, expected {expected} Hz");
     }
 
     const L_FRAME: &str = r#"

@@ -704,8 +704,9 @@ impl Scene {
     /// turn unless another's speed is a rational multiple p/q of it, then q turns; speeds with
     /// no common period within [`MAX_TURNS_PER_PERIOD`] turns are refused by name), the crank
     /// angle θ₀ + Ω t with θ₀ the first drive's start angle and Ω = ±2π/T (the first drive's
-    /// sense). A drive's `mode`, `stiffness` and `inertia` are the shorthand `[drive]`'s; all
-    /// drives share one mode, and a compliant drive must be the only one. Gravity is the
+    /// sense). A drive's `mode`, `stiffness` and `inertia` are the shorthand `[drive]`'s, per
+    /// drive (read with the topology, [`crate::topology::Drive::hold`]; `drive` here carries
+    /// the first drive's). Gravity is the
     /// linkage's top-level `gravity` (for the rigid-body loads and the elastic model alike).
     pub fn parse_linkage(text: &str, file: &str) -> Result<Scene, SceneError> {
         let raw: LinkageSettings = toml::from_str(text).map_err(|e| syntax_error(text, file, e))?;
@@ -742,20 +743,6 @@ impl Scene {
             let w = d.speed.ok_or_else(|| bad(field("speed"), "missing".into(), "required".into()))?.0;
             if !(w.is_finite() && w != 0.0) {
                 return Err(bad(field("speed"), crate::short_number(w), "must be finite and not zero".into()));
-            }
-            if d.mode != first.mode {
-                return Err(bad(
-                    field("mode"),
-                    format!("{:?}", d.mode).to_lowercase(),
-                    format!("all drives of a run share one mode (drive '{}' is {:?})", first.name, first.mode).to_lowercase(),
-                ));
-            }
-            if d.mode == DriveMode::Compliant && raw.drive.len() > 1 {
-                return Err(bad(
-                    field("mode"),
-                    "compliant".into(),
-                    "a compliant drive must be the linkage's only drive".into(),
-                ));
             }
             speeds.push(w);
         }

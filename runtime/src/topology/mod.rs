@@ -250,6 +250,34 @@ fn table_at(times: &[f64], angles: &[f64], t: f64) -> Option<[f64; 3]> {
     Some([theta, d1 / h, d2 / (h * h)])
 }
 
+/// How the elastic model holds a driven link's section at the drive (the rigid motion
+/// follows the law whatever the hold).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum DriveHold {
+    /// The driven section turns exactly as the law says: no elastic rotation at the drive
+    /// (relative to the ground: its slope is held; relative to a link: the two sections at
+    /// their pin turn together).
+    #[default]
+    Rigid,
+    /// The driven section's elastic rotation is free (no torque on it; the thesis' choice).
+    Free,
+    /// A torsional spring (N·m/rad) between the drive and the driven section, whose elastic
+    /// rotation carries a flywheel (kg·m²): relative to a link, the spring acts on the
+    /// difference of the two sections' elastic rotations at their pin.
+    Compliant { stiffness: f64, inertia: f64 },
+}
+
+impl DriveHold {
+    /// The scene's word for it (`mode`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            DriveHold::Rigid => "rigid",
+            DriveHold::Free => "free",
+            DriveHold::Compliant { .. } => "compliant",
+        }
+    }
+}
+
 /// A drive: the angle of `link` relative to `relative_to` is θ(t).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Drive {
@@ -257,6 +285,8 @@ pub struct Drive {
     pub link: usize,
     pub relative_to: Body,
     pub law: DriveLaw,
+    /// How the elastic model holds the driven section ([`DriveHold`]).
+    pub hold: DriveHold,
 }
 
 /// Where a point mass sits.

@@ -11,7 +11,7 @@
 use serde::Deserialize;
 
 use super::{
-    Attachment, Body, Drive, DriveLaw, Joint, JointKind, Link, LinkEffects, LinkKind, Linkage, LumpedMass, MassAt, Point, Section, Vec2, STANDARD_GRAVITY,
+    Attachment, Body, Drive, DriveHold, DriveLaw, Joint, JointKind, Link, LinkEffects, LinkKind, Linkage, LumpedMass, MassAt, Point, Section, Vec2, STANDARD_GRAVITY,
 };
 
 /// Why a linkage scene cannot be used: the file, the line where known, the field, its value.
@@ -58,6 +58,7 @@ enum Dim {
     Modulus,
     Inertia,
     Acceleration,
+    TorsionalStiffness,
 }
 
 impl Dim {
@@ -74,6 +75,7 @@ impl Dim {
             Dim::Modulus => &u::MODULUS,
             Dim::Inertia => &u::INERTIA,
             Dim::Acceleration => &u::ACCELERATION,
+            Dim::TorsionalStiffness => &u::TORSIONAL_STIFFNESS,
         }
     }
 
@@ -89,6 +91,7 @@ impl Dim {
             Dim::Modulus => "a modulus, e.g. \"70 GPa\"",
             Dim::Inertia => "a moment of inertia, e.g. \"1e-4 kg*m^2\"",
             Dim::Acceleration => "an acceleration, e.g. \"-9.80665 m/s^2\"",
+            Dim::TorsionalStiffness => "a torsional stiffness, e.g. \"2000 N*m/rad\"",
         }
     }
 }
@@ -230,13 +233,10 @@ struct RawDrive {
     start_angle: Option<Raw>,
     ramp_time: Option<Raw>,
     table: Option<Vec<[Raw; 2]>>,
-    // How the elastic model holds the driven link: read by `crate::scene::Scene::parse_linkage`.
-    #[allow(dead_code)]
-    mode: Option<toml::Value>,
-    #[allow(dead_code)]
-    stiffness: Option<toml::Value>,
-    #[allow(dead_code)]
-    inertia: Option<toml::Value>,
+    // How the elastic model holds the driven link ([`DriveHold`]).
+    mode: Option<String>,
+    stiffness: Option<Raw>,
+    inertia: Option<Raw>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -665,11 +665,36 @@ pub fn parse(text: &str, file: &str) -> Result<Linkage, LinkageSceneError> {
                 DriveLaw::Table { times, angles }
             }
         };
+        let hold = match d.mode.as_deref() {
+            None | Some("rigid") | Some("free") => {
+                if let Some((field, v)) = [("stiffness", &d.stiffness), ("inertia", &d.inertia)].into_iter().find_map(|(f, v)| v.as_ref().map(|v| (f, v))) {
+                    return Err(r.err(n, f(field), v.text(), "only used with mode = \"compliant\""));
+                }
+                if d.mode.as_deref() == Some("free") {
+                    DriveHold::Free
+                } else {
+                    DriveHold::Rigid
+                }
+            }
+            Some("compliant") => {
+                let stiffness = match &d.stiffness {
+                    Some(k) => r.positive(n, &f("stiffness"), k, Dim::TorsionalStiffness)?,
+                    None => return Err(r.missing(n, &f("stiffness"), "a compliant drive needs its torsional stiffness")),
+                };
+                let inertia = match &d.inertia {
+                    Some(j) => nonnegative(&r, n, &f("inertia"), j, Dim::Inertia)?,
+                    None => return Err(r.missing(n, &f("inertia"), "a compliant drive needs its flywheel's inertia (\"0 kg*m^2\" for none)")),
+                };
+                DriveHold::Compliant { stiffness, inertia }
+            }
+            Some(m) => return Err(r.err(n, f("mode"), format!("\"{m}\""), "expected \"rigid\", \"free\" or \"compliant\"")),
+        };
         drives.push(Drive {
             name: d.name.clone(),
             link,
             relative_to,
             law,
+            hold,
         });
     }
 

@@ -8,10 +8,10 @@
 //! come from the closed-form kinematics at the drive's start angle, on the scene's branch.
 
 use super::{
-    Attachment, Body, Drive, DriveLaw, Joint, JointKind, Link, LinkEffects, LinkKind, Linkage, LumpedMass, MassAt, Point, Section, Vec2, STANDARD_GRAVITY,
+    Attachment, Body, Drive, DriveHold, DriveLaw, Joint, JointKind, Link, LinkEffects, LinkKind, Linkage, LumpedMass, MassAt, Point, Section, Vec2, STANDARD_GRAVITY,
 };
 use crate::kinematics::{Branch, CrankState, FourBar, FourBarLengths, Ground, Mechanism, SliderCrank, SliderCrankLengths};
-use crate::scene::{BranchSpec, DriveProfile, MechanismSpec, Scene};
+use crate::scene::{BranchSpec, DriveMode, DriveProfile, MechanismSpec, Scene};
 
 fn beam(scene: &Scene, name: &str, length: f64) -> Link {
     let spec = scene.links.get(name).cloned().unwrap_or_default();
@@ -100,11 +100,20 @@ pub fn expand(scene: &Scene) -> Result<Linkage, String> {
         },
     };
     let start = CrankState::new(scene.drive.start_angle.0, 0.0, 0.0);
+    let hold = match scene.drive.mode {
+        DriveMode::Rigid => DriveHold::Rigid,
+        DriveMode::Free => DriveHold::Free,
+        DriveMode::Compliant => DriveHold::Compliant {
+            stiffness: scene.drive.stiffness.map_or(0.0, |q| q.0),
+            inertia: scene.drive.inertia.map_or(0.0, |q| q.0),
+        },
+    };
     let drive = Drive {
         name: "drive".into(),
         link: 0,
         relative_to: Body::Ground,
         law,
+        hold,
     };
     let mut masses = Vec::new();
     let (links, joints) = match &scene.mechanism {
@@ -328,6 +337,7 @@ pub(crate) fn slider_crank_linkage(mechanism: &SliderCrank, masses: &[crate::inv
             link: 0,
             relative_to: Body::Ground,
             law: DriveLaw::Constant { start_angle: 0.0, speed: 1.0 },
+            hold: DriveHold::Rigid,
         }],
         masses: point_masses,
         gravity,
