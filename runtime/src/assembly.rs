@@ -638,8 +638,11 @@ impl Model {
     /// relative to a moving link other than rigid ones between two pinned beams (such a drive
     /// locks the pin's relative rotation: the two sections there share w', as at a weld).
     pub fn from_linkage(linkage: &Linkage, options: &ModelOptions, mechanism: Motion) -> Result<Model, String> {
-        let start_crank = match linkage.drives.first().map(|d| d.law.at(0.0)) {
-            Some(Some([a, _, _])) => a,
+        // The run's clock starts at its crank angle θ₀: the generic motion's own (a table
+        // drive's angle at t = 0 need not be its first row's).
+        let start_crank = match (&mechanism, linkage.drives.first().map(|d| d.law.at(0.0))) {
+            (Motion::Generic(t), _) => t.start_angle(),
+            (_, Some(Some([a, _, _]))) => a,
             _ => return Err("the linkage has no drive that starts at t = 0".into()),
         };
         let link_states = mechanism.solve(CrankState::new(start_crank, 0.0, 0.0)).map_err(|e| e.to_string())?;

@@ -124,8 +124,10 @@ pub struct TableError {
 pub enum MotionError {
     #[error(transparent)]
     Kinematics(#[from] crate::linkage_kinematics::LinkageKinematicsError),
-    #[error("drive '{drive}': a run needs constant-speed drives (its motion repeats); this one is a {profile}")]
+    #[error("drive '{drive}': a run needs constant-speed or periodic table drives (its motion repeats); this one is a {profile}")]
     NotConstant { drive: String, profile: &'static str },
+    #[error("drive '{drive}'.table does not repeat, so a run cannot take it: {why}")]
+    TableNotPeriodic { drive: String, why: String },
     #[error("drive '{drive}' does not turn a whole number of times in the run's period {period} s ({turns} turns)")]
     NotPeriodic { drive: String, period: f64, turns: f64 },
     #[error("the linkage does not come back to its start after the period {period} s (off by {off:.3e} m): it is not periodic")]
@@ -199,9 +201,10 @@ fn hermite5(s: f64) -> [[f64; 6]; 3] {
 }
 
 impl Tabulated {
-    /// Tabulates the motion of a validated linkage whose drives all turn at constant speed,
-    /// over the period 2π/|`speed`| of a run that turns at `speed` (rad/s) from `start_angle`
-    /// (rad): every drive must turn a whole number of times in it.
+    /// Tabulates the motion of a validated linkage whose drives all turn at constant speed or
+    /// follow periodic tables ([`DriveLaw::table_period`]), over the period 2π/|`speed`| of a
+    /// run that turns at `speed` (rad/s) from `start_angle` (rad): every drive must turn (a
+    /// table: repeat) a whole number of times in it.
     pub fn new(linkage: &Linkage, start_angle: f64, speed: f64) -> Result<Tabulated, MotionError> {
         let period = std::f64::consts::TAU / speed.abs();
         for d in &linkage.drives {
@@ -217,8 +220,22 @@ impl Tabulated {
                     }
                     continue;
                 }
+                DriveLaw::Table { .. } => {
+                    let (span, _) = d.law.table_period().map_err(|why| MotionError::TableNotPeriodic {
+                        drive: d.name.clone(),
+                        why,
+                    })?;
+                    let repeats = period / span;
+                    if (repeats - repeats.round()).abs() > 1e-9 * repeats.max(1.0) || repeats.round() == 0.0 {
+                        return Err(MotionError::NotPeriodic {
+                            drive: d.name.clone(),
+                            period,
+                            turns: repeats,
+                        });
+                    }
+                    continue;
+                }
                 DriveLaw::SpinUp { .. } => "spin-up",
-                DriveLaw::Table { .. } => "table",
             };
             return Err(MotionError::NotConstant {
                 drive: d.name.clone(),
@@ -333,6 +350,11 @@ impl Tabulated {
             }
             intervals *= 2;
         }
+    }
+
+    /// The crank angle θ₀ the run's clock starts from (t = (θ − θ₀)/Ω).
+    pub fn start_angle(&self) -> f64 {
+        self.start_angle
     }
 
     /// The period of the motion, s.
@@ -508,6 +530,49 @@ mod tests {
             let e = tab.error();
             assert!(e.position <= TABLE_TOL && e.velocity <= TABLE_TOL && e.acceleration <= TABLE_TOL, "{e:?}");
         }
+    }
+
+    /// A table that reproduces a constant speed (its rows on the line θ₀ + Ω t, unevenly
+    /// spaced, starting before t = 0 so that the run's clock wraps into it) is a periodic
+    /// table drive: its motion is the constant drive's to round-off (Catmull–Rom reproduces a
+    /// line exactly). A table whose angle does not come back by whole turns is refused by its
+    /// drive's name.
+    #[test]
+    fn a_periodic_table_drive_that_reproduces_a_constant_speed_gives_the_constant_drives_motion() {
+        let constant = example("five-bar-two-drives.toml");
+        let omega = 300.0 * std::f64::consts::PI / 30.0;
+        let (start, speed) = match constant.drives[1].law {
+            DriveLaw::Constant { start_angle, speed } => (start_angle, speed),
+            _ => unreachable!("the five-bar's drives are constant"),
+        };
+        let period = std::f64::consts::TAU / speed.abs();
+        let times: Vec<f64> = (0..=12).map(|i| -0.03 + period * (i as f64 / 12.0 + 0.01 * (i as f64 * 1.7).sin() * (i % 12 != 0) as u8 as f64)).collect();
+        let mut table = constant.clone();
+        table.drives[1].law = DriveLaw::Table {
+            angles: times.iter().map(|t| start + speed * t).collect(),
+            times,
+        };
+        let (a, b) = (Tabulated::new(&constant, 0.0, omega).unwrap(), Tabulated::new(&table, 0.0, omega).unwrap());
+        let scale = Solver::new(&constant).scale();
+        let mut worst = [0.0f64; 3];
+        for i in 0..=50 {
+            let t = 1.7 * period * i as f64 / 50.0;
+            let (p, q) = (a.configuration(t), b.configuration(t));
+            for (k, w) in worst.iter_mut().enumerate() {
+                let (x, y) = [(&p.q, &q.q), (&p.qd, &q.qd), (&p.qdd, &q.qdd)][k];
+                let size = x.amax().max(scale);
+                *w = w.max((x - y).amax() / size);
+            }
+        }
+        eprintln!("table drive against the constant drive: position, velocity, acceleration {:.1e} {:.1e} {:.1e} of their largest", worst[0], worst[1], worst[2]);
+        assert!(worst.iter().all(|&w| w < 1e-12), "{worst:?}");
+        let mut open = table.clone();
+        if let DriveLaw::Table { angles, .. } = &mut open.drives[1].law {
+            *angles.last_mut().unwrap() += 0.1;
+        }
+        let err = Tabulated::new(&open, 0.0, omega).unwrap_err();
+        assert!(matches!(&err, MotionError::TableNotPeriodic { drive, .. } if drive == "right motor"), "{err}");
+        assert!(err.to_string().contains("'right motor'.table") && err.to_string().contains("whole number of turns"), "{err}");
     }
 
     #[test]

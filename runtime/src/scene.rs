@@ -730,17 +730,23 @@ impl Scene {
         let mut speeds = Vec::new();
         for (i, d) in raw.drive.iter().enumerate() {
             let field = |f: &str| format!("drive[{i}] '{}'.{f}", d.name);
-            match d.profile.as_deref() {
-                None | Some("constant") => {}
+            let w = match d.profile.as_deref() {
+                None | Some("constant") => d.speed.ok_or_else(|| bad(field("speed"), "missing".into(), "required".into()))?.0,
+                // A table stands here for the speed of one turn per span, in the sense of its
+                // gain (whether it repeats is the motion's check, `crate::motion`).
+                Some("table") => {
+                    let (span, gain) = table_span(d.table.as_ref()).map_err(|(value, problem)| bad(field("table"), value, problem))?;
+                    std::f64::consts::TAU / span * if gain < 0.0 { -1.0 } else { 1.0 }
+                }
                 Some(p) => {
                     return Err(bad(
                         field("profile"),
                         format!("\"{p}\""),
-                        "a run needs constant-speed drives (its steady state repeats every period); `ked kinematics` takes the others".into(),
+                        "a run needs constant-speed or periodic table drives (its steady state repeats every period); `ked kinematics` takes the others"
+                            .into(),
                     ))
                 }
-            }
-            let w = d.speed.ok_or_else(|| bad(field("speed"), "missing".into(), "required".into()))?.0;
+            };
             if !(w.is_finite() && w != 0.0) {
                 return Err(bad(field("speed"), crate::short_number(w), "must be finite and not zero".into()));
             }
@@ -1179,7 +1185,6 @@ struct LinkageDrive {
     start_angle: Quantity,
     #[allow(dead_code)]
     ramp_time: Option<toml::Value>,
-    #[allow(dead_code)]
     table: Option<toml::Value>,
     #[serde(default)]
     mode: DriveMode,
@@ -1187,6 +1192,33 @@ struct LinkageDrive {
     stiffness: Option<Quantity>,
     #[serde(default, deserialize_with = "opt_inertia")]
     inertia: Option<Quantity>,
+}
+
+/// A run's view of a table drive's `[[time, angle], ...]`: its span (s) and its angle's gain
+/// over it (rad), from the first and last rows (the topology reads and checks the whole table);
+/// or the value and the problem.
+fn table_span(table: Option<&toml::Value>) -> Result<(f64, f64), (String, String)> {
+    let rows = table.and_then(|t| t.as_array()).ok_or_else(|| ("missing".to_string(), "a table drive needs [[time, angle], ...]".to_string()))?;
+    let value = |row: &toml::Value, k: usize, kind: &crate::units::Kind| -> Result<f64, (String, String)> {
+        let v = row.as_array().and_then(|r| r.get(k)).ok_or_else(|| (row.to_string(), "rows are [time, angle]".to_string()))?;
+        match v {
+            toml::Value::String(s) => crate::units::parse(s, kind).map_err(|e| (format!("\"{s}\""), e)),
+            toml::Value::Integer(i) => Ok(*i as f64),
+            toml::Value::Float(f) => Ok(*f),
+            other => Err((other.to_string(), "expected a number or a quantity with its unit".to_string())),
+        }
+    };
+    match (rows.first(), rows.last()) {
+        (Some(first), Some(last)) if rows.len() >= 2 => {
+            let span = value(last, 0, &crate::units::TIME)? - value(first, 0, &crate::units::TIME)?;
+            let gain = value(last, 1, &crate::units::ANGLE)? - value(first, 1, &crate::units::ANGLE)?;
+            if !(span.is_finite() && span > 0.0 && gain.is_finite()) {
+                return Err((crate::short_number(span), "the table's times must increase".to_string()));
+            }
+            Ok((span, gain))
+        }
+        _ => Err((format!("{} rows", rows.len()), "needs at least two rows".to_string())),
+    }
 }
 
 /// A TOML error as a [`SceneError::Syntax`] with its line and column.

@@ -297,3 +297,76 @@ fn a_general_scene_turns_through_the_common_period_of_its_drives() {
     .to_string();
     assert!(err.contains("drive[1] 'right motor'.profile") && err.contains("constant-speed"), "{err}");
 }
+
+/// The crank's peak midspan strain, the revolutions and the samples of a scene's steady run.
+fn crank_steady_state(text: &str, what: &str) -> (f64, usize, usize) {
+    let scene = Scene::parse(text, what).unwrap_or_else(|e| panic!("{what}: {e}"));
+    let mut sys = System::new(&scene).unwrap_or_else(|e| panic!("{what}: {e}"));
+    let mut integ = ked_runtime::simulate::integrator(&scene.integrator, sys.dofs());
+    let r = ked_runtime::simulate::run(&scene, &mut sys, integ.as_mut(), |_, _| {}).unwrap_or_else(|e| panic!("{what}: {e}"));
+    let peak = r.samples.iter().map(|s| s.strains[0].0.abs()).fold(0.0, f64::max);
+    eprintln!("{what}: {} revolutions, crank peak midspan strain {:.6} microstrain", r.revolutions, peak * 1e6);
+    (peak, r.revolutions, r.samples.len())
+}
+
+/// Per-drive modes and periodic table drives in a run, on the offset slider-crank example
+/// (shooting, the example's own steady state): its drive compliant (a torsional spring of
+/// 2000 N·m/rad, near the crank's EI/L = 1200 N·m/rad, and a flywheel of 1e-4 kg·m²) gives
+/// the shorthand `slider-crank`'s compliant drive's steady state (the table's 1e-10 again),
+/// and differs from the rigid drive's; its drive as a table of a turn at 600 rpm (rows on the
+/// line, a periodic table) gives the constant drive's run to round-off.
+#[test]
+fn a_general_scene_runs_with_a_compliant_drive_and_with_a_periodic_table_drive() {
+    let general = std::fs::read_to_string(example("offset-slider-crank-flexible-crank.toml")).unwrap();
+    let motor = "speed = \"600 rpm\"\n";
+    assert!(general.contains(motor));
+    let spring = "mode = \"compliant\"\nstiffness = \"2000 N*m/rad\"\ninertia = \"1e-4 kg*m^2\"\n";
+    let compliant = general.replacen(motor, &format!("{motor}{spring}"), 1);
+    let shorthand = format!(
+        r#"
+        [mechanism]
+        type = "slider-crank"
+        crank = "60 mm"
+        rod = "240 mm"
+        offset = "20 mm"
+        [drive]
+        speed = "600 rpm"
+        {spring}
+        [material]
+        density = "7850 kg/m^3"
+        youngs_modulus = "200 GPa"
+        [section]
+        width = "20 mm"
+        depth = "6 mm"
+        [model]
+        element = "quintic"
+        elements_per_link = 2
+        axial = "flexible"
+        [links.coupler]
+        rigid = true
+        [[lumped_masses]]
+        joint = "slider"
+        mass = "200 g"
+        [effects]
+        geometric_stiffness = true
+        damping_ratio = 0.02
+        damping_band = ["500 Hz", "3000 Hz"]
+        [integrator]
+        method = "newmark"
+        step_deg = 0.5
+        [run]
+        steady_tolerance = 1e-6
+        max_revolutions = 50
+        start = "quasi-static"
+    "#
+    );
+    let rigid = crank_steady_state(&general, "general, rigid drive");
+    let (g, s) = (crank_steady_state(&compliant, "general, compliant drive"), crank_steady_state(&shorthand, "shorthand, compliant drive"));
+    assert_eq!((g.1, g.2), (s.1, s.2), "revolutions and samples");
+    assert!((g.0 - s.0).abs() <= 1e-6 * s.0, "general {} against shorthand {}", g.0, s.0);
+    assert!((g.0 - rigid.0).abs() > 1e-3 * rigid.0, "the spring changes the response: {} against {}", g.0, rigid.0);
+    let rows = "profile = \"table\"\ntable = [[\"0 s\", \"0 deg\"], [\"0.02 s\", \"72 deg\"], [\"0.05 s\", \"180 deg\"], [\"0.07 s\", \"252 deg\"], [\"0.1 s\", \"360 deg\"]]\n";
+    let table = crank_steady_state(&general.replacen(motor, rows, 1), "general, table drive");
+    assert_eq!((table.1, table.2), (rigid.1, rigid.2), "revolutions and samples");
+    assert!((table.0 - rigid.0).abs() <= 1e-12 * rigid.0, "table {} against constant {}", table.0, rigid.0);
+}

@@ -197,7 +197,9 @@ pub enum DriveLaw {
     SpinUp { start_angle: f64, speed: f64, ramp_time: f64 },
     /// Angles at increasing times, interpolated by a cubic Hermite curve with Catmull–Rom
     /// slopes (one-sided at the ends): θ and θ̇ are continuous, θ̈ jumps at the table's times.
-    /// Times outside the table are refused.
+    /// A periodic table ([`DriveLaw::table_period`]) repeats before and after its span, its
+    /// angle advancing by its whole turns each time; outside a table that is not periodic,
+    /// times are refused.
     Table { times: Vec<f64>, angles: Vec<f64> },
 }
 
@@ -216,8 +218,47 @@ impl DriveLaw {
                 .crank(t);
                 Some([c.angle, c.omega, c.alpha])
             }
-            DriveLaw::Table { times, angles } => table_at(times, angles, t),
+            DriveLaw::Table { times, angles } => match self.table_period() {
+                Ok((span, gain)) => {
+                    let turns = ((t - times[0]) / span).floor();
+                    let [a, w, al] = table_at(times, angles, (times[0] + (t - times[0] - turns * span)).clamp(times[0], times[times.len() - 1]))?;
+                    Some([a + turns * gain, w, al])
+                }
+                Err(_) => table_at(times, angles, t),
+            },
         }
+    }
+
+    /// A table's period and what its angle gains in it, (span, 2πk), when it repeats: its
+    /// angle comes back to the start's plus k whole turns (k = 0: a closed oscillation) to
+    /// 1e-9 rad, and its rates at the two ends (the one-sided slopes of the first and last
+    /// interval) agree to 1e-9 of the larger of them and of the mean turning rate 2π/span — so
+    /// that the repeated table is continuous in θ and θ̇. Otherwise why not, in words (and
+    /// for a constant or spin-up law, that it is not a table).
+    pub fn table_period(&self) -> Result<(f64, f64), String> {
+        let DriveLaw::Table { times, angles } = self else {
+            return Err("not a table".into());
+        };
+        let n = times.len();
+        let span = times[n - 1] - times[0];
+        let gain = angles[n - 1] - angles[0];
+        let turns = (gain / std::f64::consts::TAU).round();
+        if (gain - turns * std::f64::consts::TAU).abs() > 1e-9 {
+            return Err(format!(
+                "its angle gains {} rad over the table, not a whole number of turns ({:.9} turns)",
+                crate::short_number(gain),
+                gain / std::f64::consts::TAU
+            ));
+        }
+        let (first, last) = ((angles[1] - angles[0]) / (times[1] - times[0]), (angles[n - 1] - angles[n - 2]) / (times[n - 1] - times[n - 2]));
+        if (first - last).abs() > 1e-9 * first.abs().max(last.abs()).max(std::f64::consts::TAU / span) {
+            return Err(format!(
+                "its rates at the two ends differ ({} rad/s at the start, {} rad/s at the end)",
+                crate::short_number(first),
+                crate::short_number(last)
+            ));
+        }
+        Ok((span, turns * std::f64::consts::TAU))
     }
 
     /// The time of one turn of the drive at its final speed (a table: its span).
