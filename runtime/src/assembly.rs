@@ -5,7 +5,7 @@
 //! and higher derivatives w', …, w^(k) relative to the rigid link. At a pin joint the links
 //! share (U, V) and keep their own slopes (thesis Figs 20–21, eq 8.1: the matrix \[Z],
 //! generalised to n elements per link). Ground pins fix (U, V); pinned ends carry no moment,
-//! so w'' = 0 there (Fig. 22); the crank root follows the drive mode.
+//! so w'' = 0 there (Fig. 22); a driven section follows its drive's mode.
 //!
 //! The model is built from the mechanism's topology ([`crate::topology::Linkage`], see
 //! [`Model::from_linkage`]): which link ends share a node, which are grounded, guided or
@@ -618,9 +618,13 @@ impl Model {
     /// - **Sliders constrain the normal displacement**: a prismatic joint on a ground guide at
     ///   angle α holds −U sin α + V cos α = 0 for its group (U or V itself is left out when the
     ///   guide runs along an axis; otherwise a constraint row, see [`Model::guides`]).
-    /// - **Drives**: the root slope of a link driven from the ground is held (rigid), free, or
-    ///   on a torsional spring and flywheel (compliant); a rigid beam rigidly driven from a
-    ///   ground pin cannot move elastically at all, and fixes every node group it touches.
+    /// - **Drives**, each by its own [`DriveHold`]: the root slope of a link driven from the
+    ///   ground is held (rigid), free, or on a torsional spring and flywheel (compliant); a
+    ///   rigid beam rigidly driven from a ground pin cannot move elastically at all, and fixes
+    ///   every node group it touches. A rigid drive relative to a beam it is pinned to locks the
+    ///   pin's relative rotation (the two sections there share w', as at a weld); a compliant
+    ///   one couples the two sections' slopes through its spring ([`DriveDofs`]); a free one
+    ///   leaves the pin a pin.
     /// - **Rigid links** keep one element and get their rigid-body conditions in
     ///   `constraints`.
     /// - **Lumped masses** sit on the link [`Linkage::mass_carrier`] names (a block's own mass
@@ -634,9 +638,9 @@ impl Model {
     /// projection falls there) it is held to the element there by two [`JointRow::Embedded`]
     /// rows. Not yet in the elastic model (refused with the link or joint named): blocks joined
     /// at more than one point, welds on blocks or brackets, guides that are blocks, beams
-    /// sliding on a moving guide, flexible guides whose line is not their axis, and drives
-    /// relative to a moving link other than rigid ones between two pinned beams (such a drive
-    /// locks the pin's relative rotation: the two sections there share w', as at a weld).
+    /// sliding on a moving guide, flexible guides whose line is not their axis, and rigid or
+    /// compliant drives of or relative to a block, between links that share no pin, or at a
+    /// pin off a beam's nodes.
     pub fn from_linkage(linkage: &Linkage, options: &ModelOptions, mechanism: Motion) -> Result<Model, String> {
         // The run's clock starts at its crank angle θ₀: the generic motion's own (a table
         // drive's angle at t = 0 need not be its first row's).
@@ -857,8 +861,14 @@ impl Layout {
                 return refuse("a rigid or compliant drive acts at the pin that joins the two links, and they share none".into());
             };
             let [at_driven, at_reference] = if j.a.body == driven { [s[0], s[1]] } else { [s[1], s[0]] };
-            if [at_driven, at_reference].iter().any(|&site| brackets.iter().any(|b| b.0 == site) || embedded.iter().any(|e| e.0 == site)) {
-                return refuse(format!("the elastic model holds a section at a node of a beam's axis, and joint '{}' is off its beam's nodes", j.name));
+            if [at_driven, at_reference]
+                .iter()
+                .any(|&site| brackets.iter().any(|b| b.0 == site) || embedded.iter().any(|e| e.0 == site))
+            {
+                return refuse(format!(
+                    "the elastic model holds a section at a node of a beam's axis, and joint '{}' is off its beam's nodes",
+                    j.name
+                ));
             }
             match (d.hold, d.relative_to) {
                 (_, Body::Ground) => {}
@@ -897,10 +907,10 @@ impl Layout {
             (0..sites.len()).any(|i| {
                 turn[i] == turn[site]
                     && (sites[i].0 == Body::Ground
-                        || beam_ends.iter().enumerate().any(|(b, ends)| {
-                            ends.contains(&i)
-                                && (fixed_beam[b] || rigidly_ground_driven(beams[b]) && grounded(group[i]))
-                        }))
+                        || beam_ends
+                            .iter()
+                            .enumerate()
+                            .any(|(b, ends)| ends.contains(&i) && (fixed_beam[b] || rigidly_ground_driven(beams[b]) && grounded(group[i]))))
             })
         };
         // Prismatic joints: the normal of a ground guide for the slider's group.
@@ -1457,7 +1467,9 @@ impl Model {
         // driven link: ½J(θ̇ + ẇ')² puts J in M and −J θ̈ in f.
         let mut coupling = self.elements.len();
         for d in &self.drives {
-            let DriveHold::Compliant { stiffness: k, inertia: j } = d.hold else { continue };
+            let DriveHold::Compliant { stiffness: k, inertia: j } = d.hold else {
+                continue;
+            };
             let alpha = d.beam.map_or(0.0, |b| states[b].alpha);
             match (d.coupled(), d.dofs) {
                 (Some([a, b]), _) => {
@@ -2261,9 +2273,11 @@ start_angle = "30 deg"
     /// The arm with `shoulder` and `elbow` (TOML lines, e.g. `mode = "free"`) added to its
     /// drives' tables.
     fn arm(shoulder: &str, elbow: &str) -> Linkage {
-        let text = ARM
-            .replacen("speed = \"60 rpm\"\n", &format!("speed = \"60 rpm\"\n{shoulder}\n"), 1)
-            .replacen("start_angle = \"30 deg\"\n", &format!("start_angle = \"30 deg\"\n{elbow}\n"), 1);
+        let text = ARM.replacen("speed = \"60 rpm\"\n", &format!("speed = \"60 rpm\"\n{shoulder}\n"), 1).replacen(
+            "start_angle = \"30 deg\"\n",
+            &format!("start_angle = \"30 deg\"\n{elbow}\n"),
+            1,
+        );
         linkage(&text, "arm")
     }
 
@@ -2327,7 +2341,13 @@ start_angle = "30 deg"
         let mid = f(&compliant(30.0, 0.0), 6);
         // (The free drive's side to the eigensolver's 1e-4 on a singular K.)
         for i in 1..6 {
-            assert!(free[i] <= mid[i] * (1.0 + 2e-4) && mid[i] <= rigid[i] * (1.0 + 1e-12), "mode {i}: {} {} {}", free[i], mid[i], rigid[i]);
+            assert!(
+                free[i] <= mid[i] * (1.0 + 2e-4) && mid[i] <= rigid[i] * (1.0 + 1e-12),
+                "mode {i}: {} {} {}",
+                free[i],
+                mid[i],
+                rigid[i]
+            );
         }
         // The labels say which DOF the spring holds: the upper arm's slope at the shoulder.
         let m = frozen_model(&arm(&compliant(30.0, 1e-3), ""), 3).unwrap();
@@ -2386,7 +2406,10 @@ start_angle = "30 deg"
         hand.1[(a, a)] += j;
         hand.2[a] -= j * states[1].alpha;
         let close = |x: &DMatrix<f64>, y: &DMatrix<f64>| (x - y).amax() <= 1e-14 * y.amax();
-        assert!(close(&mc.stiffness, &hand.0) && close(&mc.mass, &hand.1), "K or M differs from the pin's plus the spring");
+        assert!(
+            close(&mc.stiffness, &hand.0) && close(&mc.mass, &hand.1),
+            "K or M differs from the pin's plus the spring"
+        );
         assert!((&mc.force - &hand.2).amax() <= 1e-14 * hand.2.amax(), "{} {}", mc.force, hand.2);
         // The sparse pattern holds the coupling: the same matrices on the sparse path.
         let layout = c.sparse_layout().unwrap();
@@ -2435,7 +2458,10 @@ start_angle = "30 deg"
         let soft = cubic(&compliant(k, 0.0));
         let (m, l) = (2700.0 * 0.025 * 0.004 * 0.2, 0.2);
         let expected = (k / (m * l * l / 3.0)).sqrt() / std::f64::consts::TAU;
-        assert!(pin[0].abs() < 1e-5 * pin[1] && (soft[0] / expected - 1.0).abs() < 1e-3, "{soft:?} {pin:?}, expected {expected} Hz");
+        assert!(
+            pin[0].abs() < 1e-5 * pin[1] && (soft[0] / expected - 1.0).abs() < 1e-3,
+            "{soft:?} {pin:?}, expected {expected} Hz"
+        );
     }
 
     const L_FRAME: &str = r#"

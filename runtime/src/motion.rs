@@ -221,10 +221,10 @@ impl Tabulated {
                     continue;
                 }
                 DriveLaw::Table { .. } => {
-                    let (span, _) = d.law.table_period().map_err(|why| MotionError::TableNotPeriodic {
-                        drive: d.name.clone(),
-                        why,
-                    })?;
+                    let (span, _) = d
+                        .law
+                        .table_period()
+                        .map_err(|why| MotionError::TableNotPeriodic { drive: d.name.clone(), why })?;
                     let repeats = period / span;
                     if (repeats - repeats.round()).abs() > 1e-9 * repeats.max(1.0) || repeats.round() == 0.0 {
                         return Err(MotionError::NotPeriodic {
@@ -546,7 +546,9 @@ mod tests {
             _ => unreachable!("the five-bar's drives are constant"),
         };
         let period = std::f64::consts::TAU / speed.abs();
-        let times: Vec<f64> = (0..=12).map(|i| -0.03 + period * (i as f64 / 12.0 + 0.01 * (i as f64 * 1.7).sin() * (i % 12 != 0) as u8 as f64)).collect();
+        let times: Vec<f64> = (0..=12)
+            .map(|i| -0.03 + period * (i as f64 / 12.0 + 0.01 * (i as f64 * 1.7).sin() * (i % 12 != 0) as u8 as f64))
+            .collect();
         let mut table = constant.clone();
         table.drives[1].law = DriveLaw::Table {
             angles: times.iter().map(|t| start + speed * t).collect(),
@@ -564,7 +566,10 @@ mod tests {
                 *w = w.max((x - y).amax() / size);
             }
         }
-        eprintln!("table drive against the constant drive: position, velocity, acceleration {:.1e} {:.1e} {:.1e} of their largest", worst[0], worst[1], worst[2]);
+        eprintln!(
+            "table drive against the constant drive: position, velocity, acceleration {:.1e} {:.1e} {:.1e} of their largest",
+            worst[0], worst[1], worst[2]
+        );
         assert!(worst.iter().all(|&w| w < 1e-12), "{worst:?}");
         let mut open = table.clone();
         if let DriveLaw::Table { angles, .. } = &mut open.drives[1].law {
@@ -572,7 +577,10 @@ mod tests {
         }
         let err = Tabulated::new(&open, 0.0, omega).unwrap_err();
         assert!(matches!(&err, MotionError::TableNotPeriodic { drive, .. } if drive == "right motor"), "{err}");
-        assert!(err.to_string().contains("'right motor'.table") && err.to_string().contains("whole number of turns"), "{err}");
+        assert!(
+            err.to_string().contains("'right motor'.table") && err.to_string().contains("whole number of turns"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -742,8 +742,7 @@ impl Scene {
                     return Err(bad(
                         field("profile"),
                         format!("\"{p}\""),
-                        "a run needs constant-speed or periodic table drives (its steady state repeats every period); `ked kinematics` takes the others"
-                            .into(),
+                        "a run needs constant-speed or periodic table drives (its steady state repeats every period); `ked kinematics` takes the others".into(),
                     ))
                 }
             };
@@ -770,7 +769,11 @@ impl Scene {
                     })
                     .unwrap_or((speeds.len() - 1, &speeds[speeds.len() - 1]));
                 bad(
-                    format!("drive[{i}] '{}'.speed", raw.drive[i].name),
+                    format!(
+                        "drive[{i}] '{}'.{}",
+                        raw.drive[i].name,
+                        if raw.drive[i].profile.as_deref() == Some("table") { "table" } else { "speed" }
+                    ),
                     crate::short_number(*w),
                     format!(
                         "is incommensurate with drive '{}' ({} rad/s): their speeds have no common period within {MAX_TURNS_PER_PERIOD} turns \
@@ -1198,9 +1201,14 @@ struct LinkageDrive {
 /// over it (rad), from the first and last rows (the topology reads and checks the whole table);
 /// or the value and the problem.
 fn table_span(table: Option<&toml::Value>) -> Result<(f64, f64), (String, String)> {
-    let rows = table.and_then(|t| t.as_array()).ok_or_else(|| ("missing".to_string(), "a table drive needs [[time, angle], ...]".to_string()))?;
+    let rows = table
+        .and_then(|t| t.as_array())
+        .ok_or_else(|| ("missing".to_string(), "a table drive needs [[time, angle], ...]".to_string()))?;
     let value = |row: &toml::Value, k: usize, kind: &crate::units::Kind| -> Result<f64, (String, String)> {
-        let v = row.as_array().and_then(|r| r.get(k)).ok_or_else(|| (row.to_string(), "rows are [time, angle]".to_string()))?;
+        let v = row
+            .as_array()
+            .and_then(|r| r.get(k))
+            .ok_or_else(|| (row.to_string(), "rows are [time, angle]".to_string()))?;
         match v {
             toml::Value::String(s) => crate::units::parse(s, kind).map_err(|e| (format!("\"{s}\""), e)),
             toml::Value::Integer(i) => Ok(*i as f64),

@@ -573,7 +573,12 @@ fn check_stiffness_now(sys: &mut System, count: usize) -> Result<(), RunError> {
         let eig = ks.symmetric_eigenvalues();
         let (lo, hi) = (eig.min(), eig.amax());
         if lo <= 1e-9 * hi {
-            let hint = if sys.model.drives.iter().any(|d| d.hold == crate::topology::DriveHold::Free && d.dofs.iter().any(Option::is_some)) {
+            let hint = if sys
+                .model
+                .drives
+                .iter()
+                .any(|d| d.hold == crate::topology::DriveHold::Free && d.dofs.iter().any(Option::is_some))
+            {
                 ": the free drive leaves the mechanism's own rigid-body mode in the elastic system \
                  (zero stiffness, made negative by the centrifugal term); use drive.mode = \"rigid\" or \"compliant\""
             } else if sys

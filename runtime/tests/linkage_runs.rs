@@ -361,10 +361,18 @@ fn a_general_scene_runs_with_a_compliant_drive_and_with_a_periodic_table_drive()
     "#
     );
     let rigid = crank_steady_state(&general, "general, rigid drive");
-    let (g, s) = (crank_steady_state(&compliant, "general, compliant drive"), crank_steady_state(&shorthand, "shorthand, compliant drive"));
+    let (g, s) = (
+        crank_steady_state(&compliant, "general, compliant drive"),
+        crank_steady_state(&shorthand, "shorthand, compliant drive"),
+    );
     assert_eq!((g.1, g.2), (s.1, s.2), "revolutions and samples");
     assert!((g.0 - s.0).abs() <= 1e-6 * s.0, "general {} against shorthand {}", g.0, s.0);
-    assert!((g.0 - rigid.0).abs() > 1e-3 * rigid.0, "the spring changes the response: {} against {}", g.0, rigid.0);
+    assert!(
+        (g.0 - rigid.0).abs() > 1e-3 * rigid.0,
+        "the spring changes the response: {} against {}",
+        g.0,
+        rigid.0
+    );
     let rows = "profile = \"table\"\ntable = [[\"0 s\", \"0 deg\"], [\"0.02 s\", \"72 deg\"], [\"0.05 s\", \"180 deg\"], [\"0.07 s\", \"252 deg\"], [\"0.1 s\", \"360 deg\"]]\n";
     let table = crank_steady_state(&general.replacen(motor, rows, 1), "general, table drive");
     assert_eq!((table.1, table.2), (rigid.1, rigid.2), "revolutions and samples");

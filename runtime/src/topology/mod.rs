@@ -221,7 +221,11 @@ impl DriveLaw {
             DriveLaw::Table { times, angles } => match self.table_period() {
                 Ok((span, gain)) => {
                     let turns = ((t - times[0]) / span).floor();
-                    let [a, w, al] = table_at(times, angles, (times[0] + (t - times[0] - turns * span)).clamp(times[0], times[times.len() - 1]))?;
+                    let [a, w, al] = table_at(
+                        times,
+                        angles,
+                        (times[0] + (t - times[0] - turns * span)).clamp(times[0], times[times.len() - 1]),
+                    )?;
                     Some([a + turns * gain, w, al])
                 }
                 Err(_) => table_at(times, angles, t),
@@ -250,7 +254,10 @@ impl DriveLaw {
                 gain / std::f64::consts::TAU
             ));
         }
-        let (first, last) = ((angles[1] - angles[0]) / (times[1] - times[0]), (angles[n - 1] - angles[n - 2]) / (times[n - 1] - times[n - 2]));
+        let (first, last) = (
+            (angles[1] - angles[0]) / (times[1] - times[0]),
+            (angles[n - 1] - angles[n - 2]) / (times[n - 1] - times[n - 2]),
+        );
         if (first - last).abs() > 1e-9 * first.abs().max(last.abs()).max(std::f64::consts::TAU / span) {
             return Err(format!(
                 "its rates at the two ends differ ({} rad/s at the start, {} rad/s at the end)",

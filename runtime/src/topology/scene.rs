@@ -11,7 +11,8 @@
 use serde::Deserialize;
 
 use super::{
-    Attachment, Body, Drive, DriveHold, DriveLaw, Joint, JointKind, Link, LinkEffects, LinkKind, Linkage, LumpedMass, MassAt, Point, Section, Vec2, STANDARD_GRAVITY,
+    Attachment, Body, Drive, DriveHold, DriveLaw, Joint, JointKind, Link, LinkEffects, LinkKind, Linkage, LumpedMass, MassAt, Point, Section, Vec2,
+    STANDARD_GRAVITY,
 };
 
 /// Why a linkage scene cannot be used: the file, the line where known, the field, its value.
@@ -667,7 +668,10 @@ pub fn parse(text: &str, file: &str) -> Result<Linkage, LinkageSceneError> {
         };
         let hold = match d.mode.as_deref() {
             None | Some("rigid") | Some("free") => {
-                if let Some((field, v)) = [("stiffness", &d.stiffness), ("inertia", &d.inertia)].into_iter().find_map(|(f, v)| v.as_ref().map(|v| (f, v))) {
+                if let Some((field, v)) = [("stiffness", &d.stiffness), ("inertia", &d.inertia)]
+                    .into_iter()
+                    .find_map(|(f, v)| v.as_ref().map(|v| (f, v)))
+                {
                     return Err(r.err(n, f(field), v.text(), "only used with mode = \"compliant\""));
                 }
                 if d.mode.as_deref() == Some("free") {

@@ -8,7 +8,8 @@
 //! come from the closed-form kinematics at the drive's start angle, on the scene's branch.
 
 use super::{
-    Attachment, Body, Drive, DriveHold, DriveLaw, Joint, JointKind, Link, LinkEffects, LinkKind, Linkage, LumpedMass, MassAt, Point, Section, Vec2, STANDARD_GRAVITY,
+    Attachment, Body, Drive, DriveHold, DriveLaw, Joint, JointKind, Link, LinkEffects, LinkKind, Linkage, LumpedMass, MassAt, Point, Section, Vec2,
+    STANDARD_GRAVITY,
 };
 use crate::kinematics::{Branch, CrankState, FourBar, FourBarLengths, Ground, Mechanism, SliderCrank, SliderCrankLengths};
 use crate::scene::{BranchSpec, DriveMode, DriveProfile, MechanismSpec, Scene};
