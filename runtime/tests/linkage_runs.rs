@@ -285,17 +285,24 @@ fn a_general_scene_turns_through_the_common_period_of_its_drives() {
         err.contains("drive[1] 'right motor'.speed") && err.contains("incommensurate with drive 'left motor'"),
         "{err}"
     );
-    // A table drive is the kinematics' only.
-    let err = Scene::parse(
-        &text.replace(
-            "speed = \"-300 rpm\"",
-            "profile = \"table\"\ntable = [[\"0 s\", \"0 deg\"], [\"1 s\", \"10 deg\"]]",
-        ),
-        "five-bar",
-    )
-    .unwrap_err()
-    .to_string();
-    assert!(err.contains("drive[1] 'right motor'.profile") && err.contains("constant-speed"), "{err}");
+    // A spin-up is the kinematics' only; a table that does not repeat (10° in 1 s) is refused
+    // by the run, naming the drive and its table (its span, 1 s, counts as a period: five
+    // turns of the left motor).
+    let spin_up = text.replace("speed = \"-300 rpm\"", "profile = \"spin-up\"\nspeed = \"-300 rpm\"\nramp_time = \"0.1 s\"");
+    let err = Scene::parse(&spin_up, "five-bar").unwrap_err().to_string();
+    assert!(err.contains("drive[1] 'right motor'.profile") && err.contains("periodic table"), "{err}");
+    let open_table = text.replace(
+        "speed = \"-300 rpm\"\nstart_angle = \"90 deg\"",
+        "profile = \"table\"\ntable = [[\"0 s\", \"0 deg\"], [\"1 s\", \"10 deg\"]]",
+    );
+    assert!(open_table.contains("10 deg"));
+    let scene = Scene::parse(&open_table, "five-bar").unwrap();
+    assert!((scene.drive.speed.0 - 60.0 * rpm).abs() < 1e-12 * 60.0 * rpm, "{}", scene.drive.speed.0 / rpm);
+    let err = System::new(&scene).map(|_| ()).unwrap_err().to_string();
+    assert!(
+        err.contains("five-bar") && err.contains("'right motor'.table does not repeat") && err.contains("whole number of turns"),
+        "{err}"
+    );
 }
 
 /// The crank's peak midspan strain, the revolutions and the samples of a scene's steady run.
