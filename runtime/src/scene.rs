@@ -704,8 +704,9 @@ impl Scene {
     /// turn unless another's speed is a rational multiple p/q of it, then q turns; speeds with
     /// no common period within [`MAX_TURNS_PER_PERIOD`] turns are refused by name), the crank
     /// angle θ₀ + Ω t with θ₀ the first drive's start angle and Ω = ±2π/T (the first drive's
-    /// sense). A drive's `mode`, `stiffness` and `inertia` are the shorthand `[drive]`'s; all
-    /// drives share one mode, and a compliant drive must be the only one. Gravity is the
+    /// sense). A drive's `mode`, `stiffness` and `inertia` are the shorthand `[drive]`'s, per
+    /// drive (read with the topology, [`crate::topology::Drive::hold`]; `drive` here carries
+    /// the first drive's). Gravity is the
     /// linkage's top-level `gravity` (for the rigid-body loads and the elastic model alike).
     pub fn parse_linkage(text: &str, file: &str) -> Result<Scene, SceneError> {
         let raw: LinkageSettings = toml::from_str(text).map_err(|e| syntax_error(text, file, e))?;
@@ -729,33 +730,24 @@ impl Scene {
         let mut speeds = Vec::new();
         for (i, d) in raw.drive.iter().enumerate() {
             let field = |f: &str| format!("drive[{i}] '{}'.{f}", d.name);
-            match d.profile.as_deref() {
-                None | Some("constant") => {}
+            let w = match d.profile.as_deref() {
+                None | Some("constant") => d.speed.ok_or_else(|| bad(field("speed"), "missing".into(), "required".into()))?.0,
+                // A table stands here for the speed of one turn per span, in the sense of its
+                // gain (whether it repeats is the motion's check, `crate::motion`).
+                Some("table") => {
+                    let (span, gain) = table_span(d.table.as_ref()).map_err(|(value, problem)| bad(field("table"), value, problem))?;
+                    std::f64::consts::TAU / span * if gain < 0.0 { -1.0 } else { 1.0 }
+                }
                 Some(p) => {
                     return Err(bad(
                         field("profile"),
                         format!("\"{p}\""),
-                        "a run needs constant-speed drives (its steady state repeats every period); `ked kinematics` takes the others".into(),
+                        "a run needs constant-speed or periodic table drives (its steady state repeats every period); `ked kinematics` takes the others".into(),
                     ))
                 }
-            }
-            let w = d.speed.ok_or_else(|| bad(field("speed"), "missing".into(), "required".into()))?.0;
+            };
             if !(w.is_finite() && w != 0.0) {
                 return Err(bad(field("speed"), crate::short_number(w), "must be finite and not zero".into()));
-            }
-            if d.mode != first.mode {
-                return Err(bad(
-                    field("mode"),
-                    format!("{:?}", d.mode).to_lowercase(),
-                    format!("all drives of a run share one mode (drive '{}' is {:?})", first.name, first.mode).to_lowercase(),
-                ));
-            }
-            if d.mode == DriveMode::Compliant && raw.drive.len() > 1 {
-                return Err(bad(
-                    field("mode"),
-                    "compliant".into(),
-                    "a compliant drive must be the linkage's only drive".into(),
-                ));
             }
             speeds.push(w);
         }
@@ -777,7 +769,11 @@ impl Scene {
                     })
                     .unwrap_or((speeds.len() - 1, &speeds[speeds.len() - 1]));
                 bad(
-                    format!("drive[{i}] '{}'.speed", raw.drive[i].name),
+                    format!(
+                        "drive[{i}] '{}'.{}",
+                        raw.drive[i].name,
+                        if raw.drive[i].profile.as_deref() == Some("table") { "table" } else { "speed" }
+                    ),
                     crate::short_number(*w),
                     format!(
                         "is incommensurate with drive '{}' ({} rad/s): their speeds have no common period within {MAX_TURNS_PER_PERIOD} turns \
@@ -1192,7 +1188,6 @@ struct LinkageDrive {
     start_angle: Quantity,
     #[allow(dead_code)]
     ramp_time: Option<toml::Value>,
-    #[allow(dead_code)]
     table: Option<toml::Value>,
     #[serde(default)]
     mode: DriveMode,
@@ -1200,6 +1195,38 @@ struct LinkageDrive {
     stiffness: Option<Quantity>,
     #[serde(default, deserialize_with = "opt_inertia")]
     inertia: Option<Quantity>,
+}
+
+/// A run's view of a table drive's `[[time, angle], ...]`: its span (s) and its angle's gain
+/// over it (rad), from the first and last rows (the topology reads and checks the whole table);
+/// or the value and the problem.
+fn table_span(table: Option<&toml::Value>) -> Result<(f64, f64), (String, String)> {
+    let rows = table
+        .and_then(|t| t.as_array())
+        .ok_or_else(|| ("missing".to_string(), "a table drive needs [[time, angle], ...]".to_string()))?;
+    let value = |row: &toml::Value, k: usize, kind: &crate::units::Kind| -> Result<f64, (String, String)> {
+        let v = row
+            .as_array()
+            .and_then(|r| r.get(k))
+            .ok_or_else(|| (row.to_string(), "rows are [time, angle]".to_string()))?;
+        match v {
+            toml::Value::String(s) => crate::units::parse(s, kind).map_err(|e| (format!("\"{s}\""), e)),
+            toml::Value::Integer(i) => Ok(*i as f64),
+            toml::Value::Float(f) => Ok(*f),
+            other => Err((other.to_string(), "expected a number or a quantity with its unit".to_string())),
+        }
+    };
+    match (rows.first(), rows.last()) {
+        (Some(first), Some(last)) if rows.len() >= 2 => {
+            let span = value(last, 0, &crate::units::TIME)? - value(first, 0, &crate::units::TIME)?;
+            let gain = value(last, 1, &crate::units::ANGLE)? - value(first, 1, &crate::units::ANGLE)?;
+            if !(span.is_finite() && span > 0.0 && gain.is_finite()) {
+                return Err((crate::short_number(span), "the table's times must increase".to_string()));
+            }
+            Ok((span, gain))
+        }
+        _ => Err((format!("{} rows", rows.len()), "needs at least two rows".to_string())),
+    }
 }
 
 /// A TOML error as a [`SceneError::Syntax`] with its line and column.

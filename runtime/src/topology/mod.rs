@@ -197,7 +197,9 @@ pub enum DriveLaw {
     SpinUp { start_angle: f64, speed: f64, ramp_time: f64 },
     /// Angles at increasing times, interpolated by a cubic Hermite curve with Catmull–Rom
     /// slopes (one-sided at the ends): θ and θ̇ are continuous, θ̈ jumps at the table's times.
-    /// Times outside the table are refused.
+    /// A periodic table ([`DriveLaw::table_period`]) repeats before and after its span, its
+    /// angle advancing by its whole turns each time; outside a table that is not periodic,
+    /// times are refused.
     Table { times: Vec<f64>, angles: Vec<f64> },
 }
 
@@ -216,8 +218,54 @@ impl DriveLaw {
                 .crank(t);
                 Some([c.angle, c.omega, c.alpha])
             }
-            DriveLaw::Table { times, angles } => table_at(times, angles, t),
+            DriveLaw::Table { times, angles } => match self.table_period() {
+                Ok((span, gain)) => {
+                    let turns = ((t - times[0]) / span).floor();
+                    let [a, w, al] = table_at(
+                        times,
+                        angles,
+                        (times[0] + (t - times[0] - turns * span)).clamp(times[0], times[times.len() - 1]),
+                    )?;
+                    Some([a + turns * gain, w, al])
+                }
+                Err(_) => table_at(times, angles, t),
+            },
         }
+    }
+
+    /// A table's period and what its angle gains in it, (span, 2πk), when it repeats: its
+    /// angle comes back to the start's plus k whole turns (k = 0: a closed oscillation) to
+    /// 1e-9 rad, and its rates at the two ends (the one-sided slopes of the first and last
+    /// interval) agree to 1e-9 of the larger of them and of the mean turning rate 2π/span — so
+    /// that the repeated table is continuous in θ and θ̇. Otherwise why not, in words (and
+    /// for a constant or spin-up law, that it is not a table).
+    pub fn table_period(&self) -> Result<(f64, f64), String> {
+        let DriveLaw::Table { times, angles } = self else {
+            return Err("not a table".into());
+        };
+        let n = times.len();
+        let span = times[n - 1] - times[0];
+        let gain = angles[n - 1] - angles[0];
+        let turns = (gain / std::f64::consts::TAU).round();
+        if (gain - turns * std::f64::consts::TAU).abs() > 1e-9 {
+            return Err(format!(
+                "its angle gains {} rad over the table, not a whole number of turns ({:.9} turns)",
+                crate::short_number(gain),
+                gain / std::f64::consts::TAU
+            ));
+        }
+        let (first, last) = (
+            (angles[1] - angles[0]) / (times[1] - times[0]),
+            (angles[n - 1] - angles[n - 2]) / (times[n - 1] - times[n - 2]),
+        );
+        if (first - last).abs() > 1e-9 * first.abs().max(last.abs()).max(std::f64::consts::TAU / span) {
+            return Err(format!(
+                "its rates at the two ends differ ({} rad/s at the start, {} rad/s at the end)",
+                crate::short_number(first),
+                crate::short_number(last)
+            ));
+        }
+        Ok((span, turns * std::f64::consts::TAU))
     }
 
     /// The time of one turn of the drive at its final speed (a table: its span).
@@ -250,6 +298,34 @@ fn table_at(times: &[f64], angles: &[f64], t: f64) -> Option<[f64; 3]> {
     Some([theta, d1 / h, d2 / (h * h)])
 }
 
+/// How the elastic model holds a driven link's section at the drive (the rigid motion
+/// follows the law whatever the hold).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum DriveHold {
+    /// The driven section turns exactly as the law says: no elastic rotation at the drive
+    /// (relative to the ground: its slope is held; relative to a link: the two sections at
+    /// their pin turn together).
+    #[default]
+    Rigid,
+    /// The driven section's elastic rotation is free (no torque on it; the thesis' choice).
+    Free,
+    /// A torsional spring (N·m/rad) between the drive and the driven section, whose elastic
+    /// rotation carries a flywheel (kg·m²): relative to a link, the spring acts on the
+    /// difference of the two sections' elastic rotations at their pin.
+    Compliant { stiffness: f64, inertia: f64 },
+}
+
+impl DriveHold {
+    /// The scene's word for it (`mode`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            DriveHold::Rigid => "rigid",
+            DriveHold::Free => "free",
+            DriveHold::Compliant { .. } => "compliant",
+        }
+    }
+}
+
 /// A drive: the angle of `link` relative to `relative_to` is θ(t).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Drive {
@@ -257,6 +333,8 @@ pub struct Drive {
     pub link: usize,
     pub relative_to: Body,
     pub law: DriveLaw,
+    /// How the elastic model holds the driven section ([`DriveHold`]).
+    pub hold: DriveHold,
 }
 
 /// Where a point mass sits.
