@@ -185,6 +185,22 @@ pub struct LumpedMass {
     pub at: (usize, f64),
 }
 
+/// A rigid block with elastic DOFs of its own: the small translation (U, V) of its centre and
+/// its small rotation ψ. A block joined at a point off its centre, or that is a guide, is one;
+/// each joint point on it follows the block rigidly ([`JointRow::Trig`] rows, the arm from the
+/// centre). A block joined only at its centre stays a point of that node group instead.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BlockBody {
+    pub name: &'static str,
+    /// Its index in the link states ([`Motion::solve`]: beams, then blocks).
+    pub state: usize,
+    /// (U, V, ψ); `None` where held (a centre pinned to the ground).
+    pub dofs: [Option<usize>; 3],
+    /// kg, and kg·m² about the centre; on the block's own DOFs (with the lumped masses).
+    pub mass: f64,
+    pub inertia: f64,
+}
+
 /// A value with its first and second time derivatives along the rigid motion.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct Jet([f64; 3]);
@@ -225,8 +241,8 @@ fn rigid_point(st: &LinkState, p: Vec2) -> [Vec2; 3] {
     ]
 }
 
-/// One term of a [`JointRow::Trig`]: `(a + b cos θ + c sin θ) · S[dof]`, θ the angle of beam
-/// `link` (an index into [`Model::links`]).
+/// One term of a [`JointRow::Trig`]: `(a + b cos θ + c sin θ) · S[dof]`, θ the angle of link
+/// state `link` (beams in the order of [`Model::links`], then blocks, as [`Motion::solve`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrigTerm {
     pub dof: usize,
@@ -255,8 +271,8 @@ pub enum GuideShape {
 /// guide's own displacement there, at the contact point the rigid motion has now.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Contact {
-    /// The guide beam (index into [`Model::links`]) and its line, through `point` at `angle`
-    /// in the beam's frame.
+    /// The guide (index into the link states: a beam of [`Model::links`], or a block with DOFs
+    /// of its own) and its line, through `point` at `angle` in the guide's frame.
     pub guide: usize,
     pub point: Vec2,
     pub angle: f64,
@@ -481,6 +497,8 @@ pub struct Model {
     /// The conditions of joints on brackets and of sliders on moving guides, with
     /// coefficients that move with the links (constraint rows, see [`JointRow`]).
     pub joint_rows: Vec<JointRow>,
+    /// The blocks with elastic DOFs of their own (see [`BlockBody`]).
+    pub blocks: Vec<BlockBody>,
 }
 
 /// What the topology leaves to the scene's `[model]` and `[drive]` tables.
@@ -596,6 +614,17 @@ impl Model {
     ///   rotation, two [`JointRow::Trig`] rows.
     /// - **Sliders on a moving guide**: the slider's displacement normal to the guide equals
     ///   the guide's at the contact the rigid motion has now, one [`JointRow::Contact`] row.
+    /// - **Blocks joined off their centre, at more than one point, or carrying a guide** get
+    ///   DOFs of their own, the centre's (U, V) and the rotation ψ ([`BlockBody`]: its mass and
+    ///   inertia sit on them); every joint point on such a block follows it rigidly, (U, V) of
+    ///   the point = (U, V) of the centre + ψ k × (R a) for the arm a, two [`JointRow::Trig`]
+    ///   rows per point; a guide on it moves with (U, V, ψ), as a rigid beam's start node.
+    ///   (Own DOFs rather than carried by the neighbours: a block pinned at two points or
+    ///   carrying a slot has no one neighbour whose node could carry it.)
+    /// - **A prismatic joint locks the slider's rotation** to the guide's where the slider has
+    ///   one: a beam sliding at a node (its w' there; that node carries a moment, w'' free),
+    ///   one [`JointRow::Trig`] row ψ_slider − ψ_guide = 0 (on the ground, ψ_slider = 0). A
+    ///   block joined only at its centre has no rotation in the model: it is a point.
     /// - **Sliders constrain the normal displacement**: a prismatic joint on a ground guide at
     ///   angle α holds −U sin α + V cos α = 0 for its group (U or V itself is left out when the
     ///   guide runs along an axis; otherwise a constraint row, see [`Model::guides`]).
@@ -613,9 +642,10 @@ impl Model {
     /// A joint between a flexible beam's ends, on its axis (a ternary beam), that falls on a
     /// node of the beam's uniform mesh shares that node; between nodes (or a bracket whose
     /// projection falls there) it is held to the element there by two [`JointRow::Embedded`]
-    /// rows. Not yet in the elastic model (refused with the link or joint named): blocks joined
-    /// at more than one point, welds on blocks or brackets, guides that are blocks, beams
-    /// sliding on a moving guide, flexible guides whose line is not their axis, and drives
+    /// rows. Not yet in the elastic model (refused with the link or joint named): welds on
+    /// blocks or brackets or between nodes, a sliding block that is joined off its centre or
+    /// carries a guide, a beam sliding at a point between its nodes or on a flexible guide,
+    /// flexible guides whose line is not their axis, and drives
     /// relative to a moving link other than rigid ones between two pinned beams (such a drive
     /// locks the pin's relative rotation: the two sections there share w', as at a weld).
     pub fn from_linkage(linkage: &Linkage, options: &ModelOptions, mechanism: Motion) -> Result<Model, String> {
@@ -640,6 +670,7 @@ impl Model {
             joint_at: l.joint_at,
             guides: l.guides,
             joint_rows: l.joint_rows,
+            blocks: l.blocks,
         })
     }
 }
@@ -660,6 +691,7 @@ pub struct Layout {
     pub joint_at: Vec<(usize, f64)>,
     pub guides: Vec<([usize; 2], [f64; 2])>,
     pub joint_rows: Vec<JointRow>,
+    pub blocks: Vec<BlockBody>,
 }
 
 impl Layout {
@@ -705,6 +737,16 @@ impl Layout {
         let mut brackets: Vec<(usize, usize, usize, Vec2, &'static str)> = Vec::new();
         // Joint points of a flexible beam that fall between its nodes: (site, link, ξ, arm).
         let mut embedded: Vec<(usize, usize, f64, Vec2, &'static str)> = Vec::new();
+        // Blocks with elastic DOFs of their own: joined at a point off their centre, or guides.
+        let elastic_block: Vec<bool> = (0..linkage.links.len())
+            .map(|i| {
+                matches!(linkage.links[i].kind, LinkKind::Block { .. })
+                    && linkage.joints.iter().any(|j| {
+                        (j.a.body == Body::Link(i) && (matches!(j.kind, JointKind::Prismatic { .. }) || !same(j.a.point, [0.0, 0.0])))
+                            || (j.b.body == Body::Link(i) && !same(j.b.point, [0.0, 0.0]))
+                    })
+            })
+            .collect();
         let mut joint_sites = Vec::new();
         for j in &linkage.joints {
             let mut pair = [0; 2];
@@ -756,12 +798,6 @@ impl Layout {
                             let arm = [side.point[0] - length * node as f64 / n as f64, side.point[1]];
                             brackets.push((site, i, node, arm, intern(&j.name)));
                         }
-                    }
-                    LinkKind::Block { .. } if !same(side.point, [0.0, 0.0]) => {
-                        return Err(format!(
-                            "joint '{}': the elastic model joins a block at its centre only ('{}')",
-                            j.name, side.label
-                        ))
                     }
                     _ => {}
                 }
@@ -939,7 +975,15 @@ impl Layout {
                 let at_ground = g.is_some_and(grounded);
                 // A weld or a bracket's arm loads the node with a moment: no w'' = 0 there.
                 let weld = site.filter(|&s| welded(s));
-                let carries_moment = weld.is_some() || brackets.iter().any(|b| b.1 == li && b.2 == node);
+                // So does a guide whose slider is this node: it locks the node's rotation.
+                let slides = site.is_some_and(|st| {
+                    linkage
+                        .joints
+                        .iter()
+                        .zip(&joint_sites)
+                        .any(|(jt, p)| matches!(jt.kind, JointKind::Prismatic { .. }) && p[1] == st && jt.b.body == Body::Link(li))
+                });
+                let carries_moment = weld.is_some() || slides || brackets.iter().any(|b| b.1 == li && b.2 == node);
                 match g {
                     Some(g) => {
                         let uv = match group_dofs[g] {
@@ -1066,6 +1110,55 @@ impl Layout {
                 free_end,
             });
         }
+        // Blocks with DOFs of their own: the centre's (U, V) (none where the centre is held)
+        // and ψ. A joint point on such a block that no beam gave a (U, V) gets its own (a guide's
+        // point, which only places the line, gets none).
+        let guide_only = |site: usize| {
+            linkage
+                .joints
+                .iter()
+                .zip(&joint_sites)
+                .all(|(j, p)| (p[0] != site || matches!(j.kind, JointKind::Prismatic { .. })) && p[1] != site)
+        };
+        let mut blocks = Vec::new();
+        let mut block_sites: Vec<(usize, Vec<usize>)> = Vec::new();
+        let mut state = beams.len();
+        for (i, l) in linkage.links.iter().enumerate() {
+            let LinkKind::Block { mass, inertia } = l.kind else { continue };
+            state += 1;
+            if !elastic_block[i] {
+                continue;
+            }
+            let name = intern(&l.name);
+            let on_block: Vec<usize> = (0..sites.len()).filter(|&s| sites[s].0 == Body::Link(i) && !guide_only(s)).collect();
+            let held = on_block.iter().any(|&s| same(sites[s].1, [0.0, 0.0]) && fixed_group(group[s]));
+            let uv = if held {
+                [None, None]
+            } else {
+                [Some(alloc(format!("{name}.U"), &mut labels)), Some(alloc(format!("{name}.V"), &mut labels))]
+            };
+            let psi = alloc(format!("{name}.psi"), &mut labels);
+            for &s in &on_block {
+                let g = group[s];
+                if group_dofs[g].is_some() || fixed_group(g) {
+                    continue;
+                }
+                let gname = group_name(g);
+                let (u, v) = (alloc(format!("{gname}.U"), &mut labels), alloc(format!("{gname}.V"), &mut labels));
+                if let Some((_, nrm)) = normals.iter().find(|(ng, _)| *ng == g) {
+                    guides.push(([u, v], *nrm));
+                }
+                group_dofs[g] = Some([Some(u), Some(v)]);
+            }
+            blocks.push(BlockBody {
+                name,
+                state: state - 1,
+                dofs: [uv[0], uv[1], Some(psi)],
+                mass,
+                inertia,
+            });
+            block_sites.push((i, on_block));
+        }
         let mut joint_rows = Vec::new();
         // Brackets: the joint's point follows its node rigidly, U_C = U_n − ψ (R a)_y and
         // V_C = V_n + ψ (R a)_x for the arm a and the node's rotation ψ = w'.
@@ -1090,6 +1183,41 @@ impl Layout {
                 let terms: Vec<TrigTerm> = row.into_iter().flatten().collect();
                 if !terms.is_empty() {
                     joint_rows.push(JointRow::Trig { joint, terms });
+                }
+            }
+        }
+        // Joint points on a block with DOFs of its own: rigidly on the block, with the arm from
+        // its centre, as on a bracket.
+        for (b, (_, on_block)) in blocks.iter().zip(&block_sites) {
+            for &site in on_block {
+                let Some(uv) = point_dofs(site) else { continue };
+                let arm = sites[site].1;
+                let joint = group_name(group[site]);
+                let term = |dof: Option<usize>, a: f64, cb: f64, sb: f64| {
+                    dof.map(|dof| TrigTerm {
+                        dof,
+                        link: b.state,
+                        a,
+                        b: cb,
+                        c: sb,
+                    })
+                };
+                for row in [
+                    [
+                        term(uv[0], 1.0, 0.0, 0.0),
+                        term(b.dofs[0], -1.0, 0.0, 0.0),
+                        term(b.dofs[2], 0.0, arm[1], arm[0]),
+                    ],
+                    [
+                        term(uv[1], 1.0, 0.0, 0.0),
+                        term(b.dofs[1], -1.0, 0.0, 0.0),
+                        term(b.dofs[2], 0.0, -arm[0], arm[1]),
+                    ],
+                ] {
+                    let terms: Vec<TrigTerm> = row.into_iter().flatten().filter(|t| t.a != 0.0 || t.b != 0.0 || t.c != 0.0).collect();
+                    if !terms.is_empty() {
+                        joint_rows.push(JointRow::Trig { joint, terms });
+                    }
                 }
             }
         }
@@ -1119,25 +1247,71 @@ impl Layout {
             }
         }
         // Sliders on a moving guide: one row each through the guide's motion at the contact.
+        // A prismatic joint also locks the slider's rotation to the guide's: where the slider has
+        // a rotation of its own (a beam, at a node; a block with DOFs of its own), one row
+        // ψ_slider − ψ_guide = 0 (a block joined only at its centre has none: it is a point).
+        let block_of = |i: usize| blocks.iter().zip(&block_sites).find(|(_, (k, _))| *k == i).map(|(b, _)| b);
         for (j, s) in linkage.joints.iter().zip(&joint_sites) {
-            let (JointKind::Prismatic { angle }, Body::Link(gi)) = (j.kind, j.a.body) else {
+            let JointKind::Prismatic { angle } = j.kind else {
                 continue;
             };
-            let LinkKind::Beam { flexible, .. } = linkage.links[gi].kind else {
-                return Err(format!(
-                    "joint '{}': a guide on block '{}' is not yet in the elastic model (make the guide a beam)",
-                    j.name, linkage.links[gi].name
-                ));
+            let slider_turn = match j.b.body {
+                Body::Link(si) => match (&linkage.links[si].kind, block_of(si)) {
+                    (LinkKind::Block { .. }, Some(_)) => {
+                        // Built, but against the same block joined at its centre it gave frequencies
+                        // 41 % apart whatever the arm: not trusted yet.
+                        return Err(format!(
+                            "joint '{}': a sliding block joined off its centre or carrying a guide ('{}') is not yet in the elastic model (join the slider at its centre)",
+                            j.name, j.b.label
+                        ));
+                    }
+                    (LinkKind::Block { .. }, None) => None,
+                    (LinkKind::Beam { length, .. }, _) => {
+                        let (p, n) = (j.b.point, elements_of(si));
+                        let node = (p[0] / length * n as f64).round() as usize;
+                        if !same(p, [length * node as f64 / n as f64, 0.0]) {
+                            return Err(format!(
+                                "joint '{}': the elastic model slides a beam on a guide at a node of its mesh only ('{}' of link '{}')",
+                                j.name, j.b.label, linkage.links[si].name
+                            ));
+                        }
+                        Some(beam_nodes[beam_of(si)][node][2])
+                    }
+                },
+                Body::Ground => None,
             };
-            if let Body::Link(si) = j.b.body {
-                if linkage.links[si].beam().is_some() {
+            let guide_turn = match j.a.body {
+                Body::Ground => Some(None),
+                Body::Link(gi) => match (&linkage.links[gi].kind, block_of(gi)) {
+                    (_, Some(b)) => Some(b.dofs[2]),
+                    (LinkKind::Beam { flexible: false, .. }, _) => Some(beam_nodes[beam_of(gi)][0][2]),
+                    _ => None,
+                },
+            };
+            if let Some(turn) = slider_turn {
+                let Some(guide) = guide_turn else {
                     return Err(format!(
-                        "joint '{}': a beam ('{}') sliding on a moving guide is not yet in the elastic model (its rotation would follow the guide's); slide a block",
-                        j.name, linkage.links[si].name
+                        "joint '{}': '{}' turns with the flexible guide '{}' under it, which is not yet in the elastic model (slide a block joined at its centre, or make the guide rigid)",
+                        j.name, j.b.label, j.a.label
                     ));
+                };
+                let term = |dof: Option<usize>, a: f64| {
+                    dof.map(|dof| TrigTerm {
+                        dof,
+                        link: 0,
+                        a,
+                        b: 0.0,
+                        c: 0.0,
+                    })
+                };
+                let terms: Vec<TrigTerm> = [term(turn, 1.0), term(guide, -1.0)].into_iter().flatten().collect();
+                if !terms.is_empty() {
+                    joint_rows.push(JointRow::Trig { joint: intern(&j.name), terms });
                 }
             }
-            let gb = beam_of(gi);
+            let Body::Link(gi) = j.a.body else { continue };
+            let guide_block = block_of(gi);
+            let flexible = matches!(linkage.links[gi].kind, LinkKind::Beam { flexible: true, .. });
             let sg = group[s[1]];
             let slider = if fixed_group(sg) {
                 [None, None]
@@ -1154,32 +1328,56 @@ impl Layout {
                     Body::Link(l) if group[i] == sg && linkage.links[l].beam().is_some() => Some((beam_of(l), sites[i].1)),
                     _ => None,
                 })
+                .or_else(|| {
+                    // Else a block with DOFs of its own that the slider is a point of.
+                    blocks
+                        .iter()
+                        .zip(&block_sites)
+                        .find_map(|(b, (_, on))| on.iter().find(|&&i| group[i] == sg).map(|&i| (b.state, sites[i].1)))
+                })
                 .ok_or_else(|| format!("joint '{}': no beam is joined to the slider '{}' to give its position", j.name, j.b.label))?;
-            let shape = if flexible {
+            let (guide, shape) = if let Some(b) = guide_block {
+                // A block: its centre's translation and its rotation, as a rigid beam's start node.
+                (
+                    b.state,
+                    GuideShape::Rigid {
+                        uv: [b.dofs[0], b.dofs[1]],
+                        slope: b.dofs[2],
+                    },
+                )
+            } else if flexible {
+                let gb = beam_of(gi);
                 if j.a.point[1].abs() > 1e-9 * scale || angle.sin().abs() > 1e-12 {
                     return Err(format!(
                         "joint '{}': a flexible guide ('{}') must run along its axis (a line through it at 0 or 180 deg)",
                         j.name, linkage.links[gi].name
                     ));
                 }
-                GuideShape::Flexible {
-                    kind: links[gb].kind,
-                    elements: elements[links[gb].elements.clone()]
-                        .iter()
-                        .map(|e| (e.start, e.length, e.dofs.clone()))
-                        .collect(),
-                }
+                (
+                    gb,
+                    GuideShape::Flexible {
+                        kind: links[gb].kind,
+                        elements: elements[links[gb].elements.clone()]
+                            .iter()
+                            .map(|e| (e.start, e.length, e.dofs.clone()))
+                            .collect(),
+                    },
+                )
             } else {
+                let gb = beam_of(gi);
                 let nd = &beam_nodes[gb][0];
-                GuideShape::Rigid {
-                    uv: [nd[0], nd[1]],
-                    slope: nd[2],
-                }
+                (
+                    gb,
+                    GuideShape::Rigid {
+                        uv: [nd[0], nd[1]],
+                        slope: nd[2],
+                    },
+                )
             };
             let row = JointRow::Contact {
                 joint: intern(&j.name),
                 contact: Box::new(Contact {
-                    guide: gb,
+                    guide,
                     point: j.a.point,
                     angle,
                     slider_at,
@@ -1248,7 +1446,8 @@ impl Layout {
         }
         for (i, l) in linkage.links.iter().enumerate() {
             if let LinkKind::Block { mass, .. } = l.kind {
-                if mass != 0.0 {
+                // A block with DOFs of its own carries its mass on them (`blocks`).
+                if mass != 0.0 && !elastic_block[i] {
                     place(mass, Body::Link(i), [0.0, 0.0], &format!("block '{}'", l.name))?;
                 }
             }
@@ -1265,6 +1464,7 @@ impl Layout {
             joint_at,
             guides,
             joint_rows,
+            blocks,
         })
     }
 }
@@ -1372,6 +1572,29 @@ impl Model {
                         if let Some(g) = terms.gravity {
                             out.force()[d] += lm.mass * g[axis];
                         }
+                    }
+                }
+            }
+        }
+        if terms.lumped_masses {
+            // Blocks with DOFs of their own: mass on the centre's (U, V), inertia on ψ.
+            for b in &self.blocks {
+                let st = &states[b.state];
+                let acc = [st.start_acc[0], st.start_acc[1], st.alpha];
+                for (axis, (dof, m)) in b.dofs.iter().zip([b.mass, b.mass, b.inertia]).enumerate() {
+                    let Some(d) = *dof else { continue };
+                    if m == 0.0 {
+                        continue;
+                    }
+                    out.add_diagonal(Part::Mass, d, m);
+                    if terms.rayleigh.0 != 0.0 {
+                        out.add_diagonal(Part::Damping, d, terms.rayleigh.0 * m);
+                    }
+                    if terms.rigid_body_load {
+                        out.force()[d] -= m * acc[axis];
+                    }
+                    if let (Some(g), true) = (terms.gravity, axis < 2) {
+                        out.force()[d] += m * g[axis];
                     }
                 }
             }
@@ -1904,6 +2127,7 @@ points",
             joint_at: l.joint_at,
             guides: l.guides,
             joint_rows: l.joint_rows,
+            blocks: l.blocks,
         })
     }
 
@@ -1956,7 +2180,17 @@ points",
                 while c.t < t {
                     c = solver.advance(&c, t.min(c.t + 5e-3)).unwrap();
                 }
-                (0..linkage.links.len()).filter_map(|k| solver.link_state(&c, k)).collect()
+                // Beams, then blocks (a block's start node at its centre), as `Motion::solve`.
+                let blocks = (0..linkage.links.len()).filter(|&k| linkage.links[k].beam().is_none()).map(|k| LinkState {
+                    angle: c.q[3 * k + 2],
+                    omega: c.qd[3 * k + 2],
+                    alpha: c.qdd[3 * k + 2],
+                    start: [c.q[3 * k], c.q[3 * k + 1]],
+                    start_vel: [c.qd[3 * k], c.qd[3 * k + 1]],
+                    start_acc: [c.qdd[3 * k], c.qdd[3 * k + 1]],
+                    length: 0.0,
+                });
+                (0..linkage.links.len()).filter_map(|k| solver.link_state(&c, k)).chain(blocks).collect()
             })
             .collect()
     }
@@ -2357,5 +2591,209 @@ angle = "90 deg"
         let errors: Vec<f64> = meshes[..3].iter().map(|m| max_relative(m, &meshes[3])).collect();
         eprintln!("slotted elements 2, 4, 8 against 16: largest relative difference of the lowest 3: {errors:?}");
         assert!(errors[1] < errors[0] && errors[2] < errors[1] && errors[2] < 1e-3, "{errors:?}");
+    }
+
+    /// The Whitworth with a flexible crank (two elements), so that the crank pin, and with it
+    /// the slotted link, moves elastically; `slotted` and `block` replace those links' tables.
+    fn whitworth_with(slotted: &str, block: &str, joints: &[(&str, &str)]) -> Linkage {
+        let mut text = WHITWORTH
+            .replacen(
+                "name = \"crank\"\nlength = \"100 mm\"\nrigid = true",
+                "name = \"crank\"\nlength = \"100 mm\"\nelements = 2",
+                1,
+            )
+            .replacen("name = \"slotted\"\nlength = \"200 mm\"\nrigid = true", slotted, 1)
+            .replacen("name = \"block\"\ntype = \"block\"\nmass = \"150 g\"\ninertia = \"2e-5 kg*m^2\"", block, 1);
+        for (from, to) in joints {
+            assert!(text.contains(from), "{from}");
+            text = text.replacen(from, to, 1);
+        }
+        linkage(&text, "whitworth-variant")
+    }
+
+    /// A slotted link that is a rigid block (its frame at the link's middle, pivot and tip at
+    /// ∓100 mm, the mass and the inertia of the 200 mm beam) against the same link as a rigid
+    /// beam: a block guide carries its slider through its own (U, V, ψ), the beam through its
+    /// start node and the rigid-link conditions. The same rigid body, so the same frequencies.
+    #[test]
+    fn a_rigid_block_guide_equals_the_rigid_beam_guide() {
+        let block = "name = \"block\"\ntype = \"block\"\nmass = \"150 g\"\ninertia = \"2e-5 kg*m^2\"";
+        let beam = whitworth_with("name = \"slotted\"\nlength = \"200 mm\"\nrigid = true", block, &[]);
+        let LinkKind::Beam { section, .. } = &beam.links[2].kind else {
+            panic!("the slotted beam")
+        };
+        let (m, l) = (section.mass_per_length() * 0.2, 0.2);
+        let slotted = format!(
+            "name = \"slotted\"\ntype = \"block\"\nmass = {m:e}\ninertia = {:e}\npoints = [{{ name = \"pivot\", at = [\"-100 mm\", \"0 mm\"] }}, {{ name = \"tip\", at = [\"100 mm\", \"0 mm\"] }}]",
+            m * l * l / 12.0
+        );
+        let guide = whitworth_with(
+            &slotted,
+            block,
+            &[
+                ("links = [\"slotted.start\", \"block.center\"]", "links = [\"slotted.pivot\", \"block.center\"]"),
+                ("links = [\"ground\", \"slotted.start\"]", "links = [\"ground\", \"slotted.pivot\"]"),
+                ("links = [\"slotted.end\", \"rod.start\"]", "links = [\"slotted.tip\", \"rod.start\"]"),
+            ],
+        );
+        let (mb, mg) = (frozen_model(&beam, 1).unwrap(), frozen_model(&guide, 1).unwrap());
+        assert_eq!(mg.blocks.len(), 1, "the slotted block has DOFs of its own");
+        assert_eq!(mg.blocks[0].dofs.iter().flatten().count(), 3, "its centre is no joint: (U, V, ψ)");
+        let ts: Vec<f64> = (0..8).map(|i| 0.5 / 8.0 * i as f64).collect();
+        let (sb, sg) = (states_at(&beam, &ts), states_at(&guide, &ts));
+        let mut worst: f64 = 0.0;
+        for (b, g) in sb.iter().zip(&sg) {
+            let (fb, fg) = (frequencies(&mb, b, 4), frequencies(&mg, g, 4));
+            worst = worst.max(max_relative(&fg, &fb));
+        }
+        eprintln!("rigid slotted block vs rigid slotted beam, lowest 4 frequencies at 8 instants: largest relative difference {worst:e}");
+        assert!(worst < 1e-9, "{worst:e}");
+    }
+
+    /// A sliding block joined off its centre is refused by name (see `Layout::new`).
+    #[test]
+    fn a_sliding_block_joined_off_its_centre_is_refused() {
+        let off = whitworth_with(
+            "name = \"slotted\"\nlength = \"200 mm\"\nrigid = true",
+            "name = \"block\"\ntype = \"block\"\nmass = \"150 g\"\npoints = [{ name = \"pin\", at = [\"1 mm\", \"0 mm\"] }]",
+            &[
+                ("links = [\"crank.end\", \"block.center\"]", "links = [\"crank.end\", \"block.pin\"]"),
+                (
+                    "links = [\"slotted.start\", \"block.center\"]\nat = [\"100 mm\", \"0 mm\"]",
+                    "links = [\"slotted.start\", \"block.center\"]\nat = [\"100.894 mm\", \"0.447 mm\"]",
+                ),
+            ],
+        );
+        let err = frozen_model(&off, 1).unwrap_err();
+        assert!(err.contains("joint 'slot'") && err.contains("block.center"), "{err}");
+    }
+
+    /// An oscillating cylinder (inverted slider-crank): the flexible rod's end slides in the
+    /// bore of a cylinder pivoted at O4 on the ground, its rotation locked to the cylinder's.
+    const CYLINDER: &str = r#"
+title = "oscillating cylinder"
+[material]
+density = "7850 kg/m^3"
+youngs_modulus = "200 GPa"
+[section]
+width = "20 mm"
+depth = "8 mm"
+[[link]]
+name = "crank"
+length = "100 mm"
+rigid = true
+[[link]]
+name = "rod"
+length = "250 mm"
+elements = 4
+[[link]]
+name = "cylinder"
+type = "block"
+mass = "400 g"
+inertia = "4e-4 kg*m^2"
+[[joint]]
+name = "O2"
+links = ["ground", "crank.start"]
+at = ["0 mm", "0 mm"]
+[[joint]]
+name = "A"
+links = ["crank.end", "rod.start"]
+at = ["100 mm", "0 mm"]
+[[joint]]
+name = "O4"
+links = ["ground", "cylinder.center"]
+at = ["300 mm", "0 mm"]
+[[joint]]
+name = "bore"
+type = "prismatic"
+links = ["cylinder.center", "rod.end"]
+at = ["350 mm", "0 mm"]
+angle = "0 deg"
+[[drive]]
+name = "motor"
+link = "crank"
+speed = "120 rpm"
+"#;
+
+    /// The rod sliding in the cylinder at t = 0 (crank along the line, O4 at 200 mm of the
+    /// 250 mm rod): the rod's end keeps the cylinder's rotation and its normal displacement is
+    /// that rotation times e = 50 mm, so the rod is a beam pinned at A whose end tangent passes
+    /// through O4. A static transverse load F at 125 mm against the closed form of that beam
+    /// (w(0) = w''(0) = 0, w(L) = e w'(L), w''(L) = e w‴(L), the last from the massless
+    /// cylinder's moment balance): quintic elements hold the cubic pieces exactly.
+    #[test]
+    fn a_beam_sliding_in_a_turning_cylinder_deflects_as_the_closed_form() {
+        let lk = linkage(CYLINDER, "cylinder");
+        let states = &states_at(&lk, &[0.0])[0];
+        assert!(states[1].angle.abs() < 1e-13 && states[2].angle.abs() < 1e-13, "rod and cylinder along x");
+        let model = frozen_model(&lk, 1).unwrap();
+        assert_eq!(model.blocks.len(), 1);
+        assert_eq!(model.joint_rows.len(), 2, "the bore's rotation row and its contact row: {:?}", model.joint_rows);
+        let (k, _, t) = reduced(&model, states);
+        let at = |label: &str| {
+            model
+                .labels
+                .iter()
+                .position(|l| l == label)
+                .unwrap_or_else(|| panic!("{label}: {:?}", model.labels))
+        };
+        let v = at("rod[2].V");
+        let force = 2.0;
+        let mut f = DVector::zeros(model.dofs);
+        f[v] = force;
+        let y = k.lu().solve(&(t.transpose() * &f)).unwrap();
+        let x = &t * y;
+        let (l, a, e, ei): (f64, f64, f64, f64) = (0.25, 0.125, 0.05, model.links[1].ei);
+        let c3 = (e - (l - a)) / (6.0 * (l - e));
+        let c1 = -((l - a).powi(3) / 6.0 + c3 * l.powi(3) - e * ((l - a).powi(2) / 2.0 + 3.0 * c3 * l * l)) / (l - e);
+        let closed = force / ei * (c3 * a.powi(3) + c1 * a);
+        let tip = (at("rod.end.V"), at("rod[4].w'"));
+        eprintln!(
+            "rod in a turning cylinder, load point: ked {:e} m, closed form {closed:e} m; tip V {:e} = e w' {:e}",
+            x[v],
+            x[tip.0],
+            e * x[tip.1]
+        );
+        assert!((x[v] - closed).abs() < 1e-9 * closed.abs(), "{} vs {closed}", x[v]);
+        assert!((x[tip.0] - e * x[tip.1]).abs() < 1e-9 * closed.abs());
+    }
+
+    /// The oscillating cylinder's lowest frequencies over the turn: continuous (as the
+    /// Whitworth's test) and converging with the rod's mesh.
+    #[test]
+    fn the_oscillating_cylinder_frequencies_are_continuous_and_converge() {
+        let cylinder = |n: usize| linkage(&CYLINDER.replacen("elements = 4", &format!("elements = {n}"), 1), "cylinder");
+        let lk = cylinder(4);
+        let model = frozen_model(&lk, 1).unwrap();
+        let ts: Vec<f64> = (0..90).map(|i| 0.5 * i as f64 / 90.0).collect();
+        let f: Vec<Vec<f64>> = states_at(&lk, &ts).iter().map(|s| frequencies(&model, s, 3)).collect();
+        for mode in 0..3 {
+            let series: Vec<f64> = f.iter().map(|v| v[mode]).collect();
+            let (lo, hi) = series.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+            let (at, jump) = series
+                .windows(2)
+                .enumerate()
+                .map(|(i, w)| (i, (w[1] - w[0]).abs()))
+                .fold((0, 0.0), |b, x| if x.1 > b.1 { x } else { b });
+            let fine: Vec<f64> = (0..=8).map(|k| ts[at] + (ts[at + 1] - ts[at]) * k as f64 / 8.0).collect();
+            let refined: Vec<f64> = states_at(&lk, &fine).iter().map(|s| frequencies(&model, s, 3)[mode]).collect();
+            let fine_jump = refined.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+            eprintln!("cylinder mode {mode}: {lo:.3} to {hi:.3} Hz over the turn, largest 4° step {jump:.4} Hz, {fine_jump:.4} Hz in eight steps between");
+            assert!(
+                lo > 0.0 && hi > lo && fine_jump < jump / 3.0,
+                "mode {mode}: range {lo}..{hi}, jump {jump}, refined {fine_jump}"
+            );
+        }
+        let t = [0.1];
+        let meshes: Vec<Vec<f64>> = [2, 4, 8, 16]
+            .iter()
+            .map(|&n| {
+                let lk = cylinder(n);
+                frequencies(&frozen_model(&lk, 1).unwrap(), &states_at(&lk, &t)[0], 3)
+            })
+            .collect();
+        let errors: Vec<f64> = meshes[..3].iter().map(|m| max_relative(m, &meshes[3])).collect();
+        eprintln!("rod elements 2, 4, 8 against 16: largest relative difference of the lowest 3: {errors:?}");
+        assert!(errors[1] < errors[0] && errors[2] < errors[1] && errors[2] < 1e-4, "{errors:?}");
     }
 }
