@@ -1932,7 +1932,7 @@ points",
         let t = if c.is_empty() {
             DMatrix::identity(model.dofs, model.dofs)
         } else {
-            Reduction::new(&c, model.dofs, states).unwrap().t
+            Reduction::new(&c, model.dofs, states).unwrap().t.to_dense(crate::constraints::Rate::T)
         };
         (t.transpose() * &a.stiffness * &t, t.transpose() * &a.mass * &t, t)
     }

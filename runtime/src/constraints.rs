@@ -10,9 +10,13 @@
 //! with the state carried over, when it is not. Like the thesis, the rates of [T] are not
 //! carried into the equations (see the `frame-rate terms` of the effects).
 
+use std::sync::Arc;
+
 use nalgebra::{DMatrix, DVector};
 
 use crate::assembly::{JointRow, Model};
+use crate::integrators::sparse::{Pattern, SparseLu};
+use crate::integrators::SparseMatrices;
 use crate::kinematics::LinkState;
 
 /// One term of a constraint row: `coef · S[dof]`, with `coef` from the link's angle.
@@ -164,6 +168,78 @@ impl Constraints {
     }
 }
 
+/// G, Ġ and G̈ on the fixed pattern of the rows: row r's DOFs, ascending, at
+/// `dofs[ptr[r]..ptr[r + 1]]`, and their coefficients at the same positions.
+#[derive(Clone, Debug)]
+struct Rows {
+    ptr: Vec<usize>,
+    dofs: Vec<usize>,
+    values: [Vec<f64>; 3],
+}
+
+impl Constraints {
+    /// The DOFs of every row (a joint row's from [`JointRow::dofs`]).
+    fn rows_pattern(&self) -> Rows {
+        let mut ptr = vec![0];
+        let mut dofs = Vec::new();
+        for row in &self.rows {
+            let mut d: Vec<usize> = row.iter().map(|t| t.dof).collect();
+            d.sort_unstable();
+            d.dedup();
+            dofs.extend(d);
+            ptr.push(dofs.len());
+        }
+        for row in &self.joint_rows {
+            dofs.extend(row.dofs());
+            ptr.push(dofs.len());
+        }
+        let nnz = dofs.len();
+        Rows {
+            ptr,
+            dofs,
+            values: [vec![0.0; nnz], vec![0.0; nnz], vec![0.0; nnz]],
+        }
+    }
+
+    /// G, Ġ and G̈ (unscaled) as [`rates`](Self::rates) gives them, on the rows' pattern.
+    fn rates_sparse(&self, states: &[LinkState], g: &mut Rows) -> Result<(), ReductionError> {
+        let Rows { ptr, dofs, values } = g;
+        values.iter_mut().for_each(|v| v.fill(0.0));
+        let [g0, g1, g2] = values;
+        let position = |r: usize, dof: usize| dofs[ptr[r]..ptr[r + 1]].binary_search(&dof).ok().map(|k| ptr[r] + k);
+        for (r, row) in self.rows.iter().enumerate() {
+            for t in row {
+                let st = &states[t.link];
+                let (s, c) = st.angle.sin_cos();
+                let d = -t.b * s + t.c * c;
+                let dd = -t.b * c - t.c * s;
+                let p = position(r, t.dof).expect("a row's own DOF");
+                g0[p] += t.a + t.b * c + t.c * s;
+                g1[p] += d * st.omega;
+                g2[p] += d * st.alpha + dd * st.omega * st.omega;
+            }
+        }
+        let mut outside = None;
+        for (k, row) in self.joint_rows.iter().enumerate() {
+            let r = self.rows.len() + k;
+            row.coefficients(states, |dof, [v, d, dd]| match position(r, dof) {
+                Some(p) => {
+                    g0[p] += v;
+                    g1[p] += d;
+                    g2[p] += dd;
+                }
+                None => outside = Some((row.joint(), dof)),
+            });
+        }
+        match outside {
+            Some((joint, dof)) => Err(ReductionError::Pattern {
+                what: format!("joint '{joint}' gave a coefficient of DOF {dof}, which its row does not list"),
+            }),
+            None => Ok(()),
+        }
+    }
+}
+
 /// Why the constraint elimination cannot be made or kept.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ReductionError {
@@ -178,45 +254,301 @@ pub enum ReductionError {
     /// its value when the dependent DOFs were chosen: time to choose anew.
     #[error("reciprocal condition of G_D {now:.3e}, was {initial:.3e} when chosen")]
     IllConditioned { now: f64, initial: f64 },
+    /// The sparsity pattern of \[T] found when the dependent DOFs were chosen does not hold
+    /// here (an entry outside it is not round-off), or a row touched a DOF it does not list:
+    /// time to choose anew.
+    #[error("the pattern of the elimination does not hold: {what}")]
+    Pattern { what: String },
 }
 
-/// The elimination S = [T] S_r for a fixed choice of dependent DOFs.
+/// \[T], Ṫ and T̈ (n × n_r) on one sparse pattern, in compressed columns: column k holds the
+/// independent DOF `independent[k]` (T = 1 there, its rates 0) and the dependent DOFs that
+/// depend on it. The rates have the pattern of \[T]: an entry that is zero at every
+/// configuration has zero rates.
+#[derive(Clone, Debug)]
+pub struct Elimination {
+    n: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    /// T, Ṫ and T̈ on the pattern.
+    pub values: [Vec<f64>; 3],
+    /// By row: the (column, value position) of each entry, `by_row[row_ptr[i]..row_ptr[i + 1]]`.
+    row_ptr: Vec<usize>,
+    by_row: Vec<(usize, usize)>,
+}
+
+/// Which of \[T], Ṫ, T̈.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rate {
+    T = 0,
+    TDot = 1,
+    TDdot = 2,
+}
+
+impl Elimination {
+    fn new(n: usize, columns: Vec<Vec<usize>>) -> Elimination {
+        let mut col_ptr = vec![0];
+        let mut row_idx = Vec::new();
+        for mut c in columns {
+            c.sort_unstable();
+            row_idx.extend(c);
+            col_ptr.push(row_idx.len());
+        }
+        let mut rows: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n];
+        for k in 0..col_ptr.len() - 1 {
+            for p in col_ptr[k]..col_ptr[k + 1] {
+                rows[row_idx[p]].push((k, p));
+            }
+        }
+        let mut row_ptr = vec![0];
+        let mut by_row = Vec::new();
+        for r in rows {
+            by_row.extend(r);
+            row_ptr.push(by_row.len());
+        }
+        let nnz = row_idx.len();
+        Elimination {
+            n,
+            col_ptr,
+            row_idx,
+            values: [vec![0.0; nnz], vec![0.0; nnz], vec![0.0; nnz]],
+            row_ptr,
+            by_row,
+        }
+    }
+
+    pub fn nrows(&self) -> usize {
+        self.n
+    }
+
+    pub fn ncols(&self) -> usize {
+        self.col_ptr.len() - 1
+    }
+
+    /// Stored entries.
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// The entries of row i: (column, value position).
+    fn row(&self, i: usize) -> &[(usize, usize)] {
+        &self.by_row[self.row_ptr[i]..self.row_ptr[i + 1]]
+    }
+
+    /// `out ← β out + R x` for R one of T, Ṫ, T̈.
+    pub fn mul(&self, rate: Rate, x: &[f64], out: &mut [f64], beta: f64) {
+        let v = &self.values[rate as usize];
+        for (i, o) in out.iter_mut().enumerate() {
+            let sum: f64 = self.row(i).iter().map(|&(k, p)| v[p] * x[k]).sum();
+            *o = if beta == 0.0 { sum } else { beta * *o + sum };
+        }
+    }
+
+    /// `out ← Rᵀ g` for R one of T, Ṫ, T̈.
+    pub fn tr_mul(&self, rate: Rate, g: &[f64], out: &mut [f64]) {
+        let v = &self.values[rate as usize];
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = (self.col_ptr[k]..self.col_ptr[k + 1]).map(|p| v[p] * g[self.row_idx[p]]).sum();
+        }
+    }
+
+    /// R X for every column of X.
+    pub fn mul_columns(&self, rate: Rate, x: &DMatrix<f64>) -> DMatrix<f64> {
+        let mut out = DMatrix::zeros(self.n, x.ncols());
+        for (o, c) in out.as_mut_slice().chunks_exact_mut(self.n.max(1)).zip(x.as_slice().chunks_exact(self.ncols().max(1))) {
+            self.mul(rate, c, o, 0.0);
+        }
+        out
+    }
+
+    /// R dense, into `out` (n × n_r).
+    pub fn fill_dense(&self, rate: Rate, out: &mut DMatrix<f64>) {
+        out.fill(0.0);
+        let v = &self.values[rate as usize];
+        for k in 0..self.ncols() {
+            for p in self.col_ptr[k]..self.col_ptr[k + 1] {
+                out[(self.row_idx[p], k)] = v[p];
+            }
+        }
+    }
+
+    /// R dense.
+    pub fn to_dense(&self, rate: Rate) -> DMatrix<f64> {
+        let mut out = DMatrix::zeros(self.n, self.ncols());
+        self.fill_dense(rate, &mut out);
+        out
+    }
+}
+
+/// The pattern of the reduced matrices Tᵀ A T for A on a model's pattern, and the products
+/// that make them: for each entry a = (i, j) of A and each T(i, k), T(j, l), the term
+/// T(i, k) A(i, j) T(j, l) of entry (k, l). Found once per choice of dependent DOFs; each step
+/// then costs one multiply–add per term, O(nnz(A)) for a \[T] of a few entries a row.
+#[derive(Debug)]
+pub struct ReducedLayout {
+    pub pattern: Arc<Pattern>,
+    /// (position in the reduced pattern, in A, of T(i, k), of T(j, l)).
+    terms: Vec<[u32; 4]>,
+}
+
+impl ReducedLayout {
+    pub fn new(full: &Pattern, t: &Elimination) -> Result<ReducedLayout, String> {
+        assert_eq!(full.dim(), t.nrows(), "A and [T] of different sizes");
+        let nr = t.ncols();
+        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); nr];
+        for j in 0..full.dim() {
+            let (_, rows) = full.column(j);
+            for &i in rows {
+                for &(k, _) in t.row(i) {
+                    for &(l, _) in t.row(j) {
+                        cols[l].push(k);
+                    }
+                }
+            }
+        }
+        let pattern = Pattern::from_columns(nr, cols)?;
+        let index = |v: usize| u32::try_from(v).map_err(|_| "the reduced system is too large for its index type".to_string());
+        let mut terms = Vec::new();
+        for j in 0..full.dim() {
+            let (start, rows) = full.column(j);
+            for (a, &i) in rows.iter().enumerate() {
+                for &(k, p) in t.row(i) {
+                    for &(l, q) in t.row(j) {
+                        let r = pattern.position(k, l).expect("a reduced entry in its pattern");
+                        terms.push([index(r)?, index(start + a)?, index(p)?, index(q)?]);
+                    }
+                }
+            }
+        }
+        Ok(ReducedLayout { pattern, terms })
+    }
+
+    /// M_r = TᵀMT, C_r = Tᵀ(CT + 2MṪ), K_r = Tᵀ(KT + CṪ + MT̈) (without the Ṫ, T̈ terms when
+    /// `frame_rate` is off), overwriting `out`; `full` on the model's pattern.
+    pub fn reduce(&self, t: &Elimination, full: &SparseMatrices, frame_rate: bool, out: &mut SparseMatrices) {
+        let (m, c, k) = (&full.mass.values, &full.damping.values, &full.stiffness.values);
+        let [tv, td, tdd] = &t.values;
+        let SparseMatrices { mass, damping, stiffness } = out;
+        for v in [&mut mass.values, &mut damping.values, &mut stiffness.values] {
+            v.fill(0.0);
+        }
+        for &[r, a, p, q] in &self.terms {
+            let (r, a, p, q) = (r as usize, a as usize, p as usize, q as usize);
+            let (tp, tq) = (tv[p], tv[q]);
+            mass.values[r] += tp * m[a] * tq;
+            if frame_rate {
+                damping.values[r] += tp * (c[a] * tq + 2.0 * m[a] * td[q]);
+                stiffness.values[r] += tp * (k[a] * tq + c[a] * td[q] + m[a] * tdd[q]);
+            } else {
+                damping.values[r] += tp * c[a] * tq;
+                stiffness.values[r] += tp * k[a] * tq;
+            }
+        }
+    }
+
+    /// `out += Tᵀ K T`, `k` on the model's pattern, `out` on the reduced one.
+    pub fn add_congruence(&self, t: &Elimination, k: &[f64], out: &mut [f64]) {
+        let tv = &t.values[0];
+        for &[r, a, p, q] in &self.terms {
+            out[r as usize] += tv[p as usize] * k[a as usize] * tv[q as usize];
+        }
+    }
+}
+
+/// The elimination S = \[T] S_r for a fixed choice of dependent DOFs, \[T] sparse.
+///
+/// **Why \[T] stays sparse.** X = G_D⁻¹ G_I is structurally full along a chain of rows (the
+/// axial-rigidity rows u_k = u_{k+1} of a link: G_D is bidiagonal, its inverse triangular),
+/// but its exact values are not: with U_1..U_n dependent, U_k = U_{n+1} + tan θ (V_{n+1} − V_k),
+/// three entries a row; the other entries are sums that telescope to zero, round-off in the
+/// solve. So the pattern is found numerically, once per choice, at the configuration of the
+/// choice and at two generic ones (every link angle and rate moved, so that no entry is zero
+/// by coincidence): entries above 1e-10 of the largest of their row and column are kept.
+/// Each update solves G_D X = G_I (faer's sparse LU of G_D, its symbolic analysis once per
+/// choice), checks that what falls outside the pattern is still below that bound
+/// ([`ReductionError::Pattern`] otherwise: the caller chooses anew) and keeps the rest.
 #[derive(Clone, Debug)]
 pub struct Reduction {
     /// Global index of each reduced coordinate.
     pub independent: Vec<usize>,
     pub dependent: Vec<usize>,
-    /// [T], n × n_r.
-    pub t: DMatrix<f64>,
-    /// d[T]/dt and d²[T]/dt²: a constraint that turns with the links makes [T] move.
-    pub t_dot: DMatrix<f64>,
-    pub t_ddot: DMatrix<f64>,
+    /// \[T], Ṫ, T̈: a constraint that turns with the links makes \[T] move.
+    pub t: Elimination,
     /// The pivot ratio of G_D when this choice was made; later ratios are judged against it.
     pub initial_ratio: f64,
-    g: DMatrix<f64>,
-    g1: DMatrix<f64>,
-    g2: DMatrix<f64>,
+    /// Per kept entry of T: its value position, active column and dependent index.
+    gather: Vec<(usize, usize, usize)>,
+    /// Whether (dependent d, active column a) is kept, at `d + a · m`.
+    kept: Vec<bool>,
     work: Work,
 }
 
-/// Preallocated storage of [`Reduction::update_checked`], so that a step allocates nothing.
+/// The storage of one solve of G_D X = G_I and its rates (allocated once per choice).
 #[derive(Clone, Debug)]
 struct Work {
-    lu: crate::integrators::lu::Lu,
-    gd: DMatrix<f64>,
-    col: DVector<f64>,
-    x: DMatrix<f64>,
-    xd: DMatrix<f64>,
+    rows: Rows,
+    lu: SparseLu,
+    /// G_D on its pattern (row k the row that dependent k was chosen from, column k that DOF),
+    /// and where each coefficient of G goes in it: (value position in `rows`, in `gd`).
+    gd: Vec<f64>,
+    gd_map: Vec<(usize, usize)>,
+    /// The independent DOFs that appear in G: their reduced index and entries (G_D row,
+    /// value position in `rows`). The others have X = 0.
+    active: Vec<(usize, Vec<(usize, usize)>)>,
+    /// The entries of each dependent DOF's column (G_D row, value position in `rows`).
+    dep_entries: Vec<Vec<(usize, usize)>>,
+    /// X, Ẋ, Ẍ over the active columns (row d: dependent d).
+    x: [DMatrix<f64>; 3],
 }
 
 impl Work {
-    fn new(m: usize, r: usize) -> Work {
-        Work {
-            lu: crate::integrators::lu::Lu::new(m),
-            gd: DMatrix::zeros(m, m),
-            col: DVector::zeros(m),
-            x: DMatrix::zeros(m, r),
-            xd: DMatrix::zeros(m, r),
+    /// G and its rates at `states`, and the LU of G_D; its reciprocal condition.
+    fn factor(&mut self, c: &Constraints, states: &[LinkState]) -> Result<f64, ReductionError> {
+        c.rates_sparse(states, &mut self.rows)?;
+        self.gd.fill(0.0);
+        for &(p, q) in &self.gd_map {
+            self.gd[q] += self.rows.values[0][p];
+        }
+        self.lu.factor(&self.gd).map_err(|_| ReductionError::Singular { rcond: 0.0 })?;
+        Ok(self.lu.rcond(true))
+    }
+
+    /// G_D X = G_I and its time derivatives: Ẋ = G_D⁻¹(Ġ_I − Ġ_D X),
+    /// Ẍ = G_D⁻¹(G̈_I − G̈_D X − 2 Ġ_D Ẋ), after [`factor`](Self::factor).
+    fn solve(&mut self) {
+        let Work {
+            rows,
+            lu,
+            active,
+            dep_entries,
+            x,
+            ..
+        } = self;
+        let v = &rows.values;
+        for rate in 0..3 {
+            let (done, rest) = x.split_at_mut(rate);
+            let out = &mut rest[0];
+            out.fill(0.0);
+            for (a, (_, entries)) in active.iter().enumerate() {
+                for &(row, p) in entries {
+                    out[(row, a)] += v[rate][p];
+                }
+            }
+            // − Σ_j binom(rate, j) G^(rate − j)_D X^(j), j < rate.
+            for (j, xj) in done.iter().enumerate() {
+                let (g, factor) = (&v[rate - j], if rate == 2 && j == 1 { 2.0 } else { 1.0 });
+                for a in 0..out.ncols() {
+                    for (d, entries) in dep_entries.iter().enumerate() {
+                        let xd = factor * xj[(d, a)];
+                        if xd != 0.0 {
+                            for &(row, p) in entries {
+                                out[(row, a)] -= g[p] * xd;
+                            }
+                        }
+                    }
+                }
+            }
+            lu.solve_columns_in_place(out);
         }
     }
 }
@@ -226,22 +558,29 @@ impl Work {
 /// of ‖G_D⁻¹ G_I‖ over that of the best choice to about 1/fraction.
 pub const REPIVOT_RATIO: f64 = 0.1;
 
+/// An entry of X below this fraction of the largest of its row and column is round-off (see
+/// [`Reduction`]): exact entries of these models are products of link-angle functions and
+/// lengths, far above it; the cancelled sums are near 1e-16 of the entries they cancel.
+const PATTERN_TOLERANCE: f64 = 1e-10;
+
 impl Reduction {
-    /// Chooses dependent DOFs by complete pivoting on G at this configuration.
+    /// Chooses dependent DOFs by complete pivoting on G at this configuration, and the
+    /// pattern of \[T] for that choice.
     pub fn new(c: &Constraints, n: usize, states: &[LinkState]) -> Result<Reduction, ReductionError> {
         let m = c.len();
-        let mut g = DMatrix::zeros(m, n);
-        c.matrix(n, states, &mut g);
+        let mut work = DMatrix::zeros(m, n);
+        c.matrix(n, states, &mut work);
         // Complete pivoting: the largest remaining entry picks row and column.
-        let mut work = g.clone();
         let mut dependent = Vec::with_capacity(m);
+        let mut pivot_rows = Vec::with_capacity(m);
+        let mut is_dependent = vec![false; n];
         let mut rows_left: Vec<usize> = (0..m).collect();
         let scale = work.amax().max(f64::MIN_POSITIVE);
         for _ in 0..m {
             let mut best = (0.0, 0, 0);
             for &r in &rows_left {
                 for col in 0..n {
-                    if dependent.contains(&col) {
+                    if is_dependent[col] {
                         continue;
                     }
                     let v = work[(r, col)].abs();
@@ -255,55 +594,131 @@ impl Reduction {
             }
             let (_, pr, pc) = best;
             rows_left.retain(|&r| r != pr);
+            let pivot_cols: Vec<usize> = (0..n).filter(|&col| work[(pr, col)] != 0.0).collect();
             for &r in &rows_left {
                 let f = work[(r, pc)] / work[(pr, pc)];
                 if f != 0.0 {
-                    for col in 0..n {
+                    for &col in &pivot_cols {
                         work[(r, col)] -= f * work[(pr, col)];
                     }
                 }
             }
             dependent.push(pc);
+            pivot_rows.push(pr);
+            is_dependent[pc] = true;
         }
-        let independent: Vec<usize> = (0..n).filter(|i| !dependent.contains(i)).collect();
+        let independent: Vec<usize> = (0..n).filter(|&i| !is_dependent[i]).collect();
+
+        // The structure of G by DOF, G_D's pattern and the active independent columns.
+        let rows = c.rows_pattern();
+        let mut row_of = vec![0; m];
+        for (k, &r) in pivot_rows.iter().enumerate() {
+            row_of[r] = k;
+        }
+        let mut by_dof: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n];
+        for r in 0..m {
+            for p in rows.ptr[r]..rows.ptr[r + 1] {
+                by_dof[rows.dofs[p]].push((row_of[r], p));
+            }
+        }
+        let dep_entries: Vec<Vec<(usize, usize)>> = dependent.iter().map(|&d| by_dof[d].clone()).collect();
+        let gd_pattern = Pattern::from_columns(m, dep_entries.iter().map(|e| e.iter().map(|&(row, _)| row).collect()).collect())
+            .map_err(|_| ReductionError::Singular { rcond: 0.0 })?;
+        let gd_map = dep_entries
+            .iter()
+            .enumerate()
+            .flat_map(|(k, e)| e.iter().map(move |&(row, p)| (p, k, row)))
+            .map(|(p, k, row)| (p, gd_pattern.position(row, k).expect("G_D's entry in its pattern")))
+            .collect();
+        let active: Vec<(usize, Vec<(usize, usize)>)> = independent
+            .iter()
+            .enumerate()
+            .filter(|(_, &i)| !by_dof[i].is_empty())
+            .map(|(k, &i)| (k, by_dof[i].clone()))
+            .collect();
+        let na = active.len();
+        let mut w = Work {
+            lu: SparseLu::new(&gd_pattern),
+            gd: vec![0.0; gd_pattern.nnz()],
+            gd_map,
+            x: [DMatrix::zeros(m, na), DMatrix::zeros(m, na), DMatrix::zeros(m, na)],
+            rows,
+            active,
+            dep_entries,
+        };
+
+        // The pattern of X: at this configuration and at two generic ones.
+        let mut kept = vec![false; m * na];
+        let generic = |shift: f64| -> Vec<LinkState> {
+            states
+                .iter()
+                .enumerate()
+                .map(|(i, st)| LinkState {
+                    angle: st.angle + shift * (1.0 + 0.37 * i as f64),
+                    omega: st.omega + shift * (1.3 + 0.29 * i as f64),
+                    alpha: st.alpha + shift * (2.1 + 0.53 * i as f64),
+                    ..*st
+                })
+                .collect()
+        };
+        for (k, at) in [states.to_vec(), generic(0.4), generic(0.9)].iter().enumerate() {
+            match w.factor(c, at) {
+                Ok(r) if r.is_finite() && r > 1e-12 => {}
+                // A generic configuration may happen to be near-singular for this choice:
+                // the other one still finds the pattern.
+                _ if k > 0 => continue,
+                Ok(r) => return Err(ReductionError::Singular { rcond: r }),
+                Err(e) => return Err(e),
+            }
+            w.solve();
+            let x = &w.x[0];
+            let row_max: Vec<f64> = (0..m).map(|d| x.row(d).amax()).collect();
+            for a in 0..na {
+                let col_max = x.column(a).amax();
+                for d in 0..m {
+                    if x[(d, a)].abs() > PATTERN_TOLERANCE * row_max[d].max(col_max) {
+                        kept[d + a * m] = true;
+                    }
+                }
+            }
+        }
+        let mut columns: Vec<Vec<usize>> = independent.iter().map(|&i| vec![i]).collect();
+        for (a, (k, _)) in w.active.iter().enumerate() {
+            columns[*k].extend((0..m).filter(|&d| kept[d + a * m]).map(|d| dependent[d]));
+        }
+        let mut t = Elimination::new(n, columns);
+        let mut gather = Vec::new();
+        for (a, &(k, _)) in w.active.iter().enumerate() {
+            for p in t.col_ptr[k]..t.col_ptr[k + 1] {
+                if let Some(d) = dependent.iter().position(|&dep| dep == t.row_idx[p]) {
+                    gather.push((p, a, d));
+                }
+            }
+        }
+        for (k, &i) in independent.iter().enumerate() {
+            let p = t.col_ptr[k] + t.row_idx[t.col_ptr[k]..t.col_ptr[k + 1]].binary_search(&i).expect("the identity entry");
+            t.values[0][p] = 1.0;
+        }
         let mut red = Reduction {
-            t: DMatrix::zeros(n, independent.len()),
-            t_dot: DMatrix::zeros(n, independent.len()),
-            t_ddot: DMatrix::zeros(n, independent.len()),
-            initial_ratio: 1.0,
-            g1: DMatrix::zeros(m, n),
-            g2: DMatrix::zeros(m, n),
-            work: Work::new(m, n - m),
-            g,
+            t,
+            initial_ratio: 0.0,
+            gather,
+            kept,
+            work: w,
             independent,
             dependent,
         };
-        red.initial_ratio = 0.0;
         red.update_checked(c, states, 0.0)?;
         Ok(red)
     }
 
-    /// Recomputes [T] at this configuration; [`ReductionError::IllConditioned`] when the
+    /// Recomputes \[T] at this configuration; [`ReductionError::IllConditioned`] when the
     /// reciprocal condition of G_D has fallen below `ratio` times its value when the choice
     /// was made (the caller then chooses anew), [`ReductionError::Singular`] when G_D is
-    /// singular.
+    /// singular, [`ReductionError::Pattern`] when \[T] has left its pattern.
     pub fn update_checked(&mut self, c: &Constraints, states: &[LinkState], ratio: f64) -> Result<(), ReductionError> {
-        c.rates(states, &mut self.g, &mut self.g1, &mut self.g2);
-        let Reduction {
-            dependent: dep,
-            independent: ind,
-            g,
-            g1,
-            g2,
-            work: w,
-            ..
-        } = self;
-        for (k, &d) in dep.iter().enumerate() {
-            w.gd.set_column(k, &g.column(d));
-        }
-        w.lu.factor(&w.gd).map_err(|_| ReductionError::Singular { rcond: 0.0 })?;
         // The reciprocal condition number of G_D, judged against its value when chosen.
-        let now = w.lu.rcond();
+        let now = self.work.factor(c, states)?;
         if self.initial_ratio == 0.0 {
             if now.is_nan() || now <= 1e-12 {
                 return Err(ReductionError::Singular { rcond: now });
@@ -315,36 +730,34 @@ impl Reduction {
                 initial: self.initial_ratio,
             });
         }
-        // G_D X = G_I and its time derivatives: X' = G_D⁻¹(Ġ_I − Ġ_D X),
-        // X'' = G_D⁻¹(G̈_I − G̈_D X − 2 Ġ_D X'), column by column in place.
-        let Work { lu, col, x, xd, .. } = w;
-        // Σ_d G[r, dep[d]] · Y[d, k]
-        let dmul = |g: &DMatrix<f64>, y: &DMatrix<f64>, r: usize, k: usize| -> f64 { dep.iter().enumerate().map(|(d, &c)| g[(r, c)] * y[(d, k)]).sum() };
-        for (k, &i) in ind.iter().enumerate() {
-            col.iter_mut().enumerate().for_each(|(r, v)| *v = g[(r, i)]);
-            lu.solve_in_place(col);
-            x.set_column(k, col);
-        }
-        for (k, &i) in ind.iter().enumerate() {
-            for r in 0..col.len() {
-                col[r] = g1[(r, i)] - dmul(g1, x, r, k);
+        self.work.solve();
+        let x = &self.work.x;
+        let m = self.dependent.len();
+        for &(p, a, d) in &self.gather {
+            for (rate, xr) in x.iter().enumerate() {
+                self.t.values[rate][p] = -xr[(d, a)];
             }
-            lu.solve_in_place(col);
-            xd.set_column(k, col);
         }
-        self.t.fill(0.0);
-        self.t_dot.fill(0.0);
-        self.t_ddot.fill(0.0);
-        for (k, &i) in ind.iter().enumerate() {
-            self.t[(i, k)] = 1.0;
-            for r in 0..col.len() {
-                col[r] = g2[(r, i)] - dmul(g2, x, r, k) - 2.0 * dmul(g1, xd, r, k);
-            }
-            lu.solve_in_place(col);
-            for (r, &d) in dep.iter().enumerate() {
-                self.t[(d, k)] = -x[(r, k)];
-                self.t_dot[(d, k)] = -xd[(r, k)];
-                self.t_ddot[(d, k)] = -col[r];
+        // What falls outside the pattern must still be round-off.
+        let x = &x[0];
+        let mut row_max = vec![0.0f64; m];
+        let mut col_max = vec![0.0f64; x.ncols()];
+        for &(_, a, d) in &self.gather {
+            let v = x[(d, a)].abs();
+            row_max[d] = row_max[d].max(v);
+            col_max[a] = col_max[a].max(v);
+        }
+        for a in 0..x.ncols() {
+            for d in 0..m {
+                let v = x[(d, a)].abs();
+                if !self.kept[d + a * m] && !(v <= PATTERN_TOLERANCE * row_max[d].max(col_max[a])) {
+                    return Err(ReductionError::Pattern {
+                        what: format!(
+                            "entry (DOF {}, DOF {}) is {v:.3e}, outside the pattern found when the dependent DOFs were chosen",
+                            self.dependent[d], self.independent[self.work.active[a].0]
+                        ),
+                    });
+                }
             }
         }
         Ok(())
@@ -353,6 +766,13 @@ impl Reduction {
     /// Reduced coordinates of a full vector (its independent entries).
     pub fn restrict(&self, full: &DVector<f64>) -> DVector<f64> {
         DVector::from_iterator(self.independent.len(), self.independent.iter().map(|&i| full[i]))
+    }
+
+    /// S = \[T] S_r.
+    pub fn expand(&self, xr: &DVector<f64>) -> DVector<f64> {
+        let mut out = DVector::zeros(self.t.nrows());
+        self.t.mul(Rate::T, xr.as_slice(), out.as_mut_slice(), 0.0);
+        out
     }
 }
 
@@ -386,13 +806,18 @@ mod tests {
             let mut g = DMatrix::zeros(c.len(), n);
             let (mut g1, mut g2) = (g.clone(), g.clone());
             c.rates(&states(t), &mut g, &mut g1, &mut g2);
-            assert!((&g * &red.t).amax() < 1e-14, "G T = 0");
-            let (t_mat, t_dot, t_ddot) = (red.t.clone(), red.t_dot.clone(), red.t_ddot.clone());
+            let dense = |red: &Reduction| [Rate::T, Rate::TDot, Rate::TDdot].map(|r| red.t.to_dense(r));
+            let [t_mat, t_dot, t_ddot] = dense(&red);
+            assert!((&g * &t_mat).amax() < 1e-14, "G T = 0");
+            // G T = 0 differentiated: Ġ T + G Ṫ = 0, G̈ T + 2 Ġ Ṫ + G T̈ = 0.
+            assert!((&g1 * &t_mat + &g * &t_dot).amax() < 1e-12 * t_dot.amax().max(1.0), "d/dt (G T) = 0");
+            let dd = &g2 * &t_mat + &g1 * &t_dot * 2.0 + &g * &t_ddot;
+            assert!(dd.amax() < 1e-12 * t_ddot.amax().max(1.0), "d²/dt² (G T) = 0: {:e}", dd.amax());
             let h = 1e-6;
             red.update_checked(&c, &states(t + h), 0.0).unwrap();
-            let tp = red.t.clone();
+            let [tp, ..] = dense(&red);
             red.update_checked(&c, &states(t - h), 0.0).unwrap();
-            let tm = red.t.clone();
+            let [tm, ..] = dense(&red);
             let fd1 = (&tp - &tm) / (2.0 * h);
             let fd2 = (&tp - &t_mat * 2.0 + &tm) / (h * h);
             let scale1 = t_dot.amax().max(1.0);

@@ -6,8 +6,9 @@ use std::f64::consts::TAU;
 use nalgebra::{DMatrix, DVector};
 
 use crate::assembly::{Assembled, Model, ModelOptions, SparseAssembled, SparseLayout, Tangent, Terms};
-use crate::constraints::{Constraints, Reduction, REPIVOT_RATIO};
-use crate::integrators::{ConditionNumbers, Dynamics, Integrator, IntegratorError, LinearSystem, State, StepStats};
+use crate::constraints::{Constraints, Elimination, Rate, ReducedLayout, Reduction, REPIVOT_RATIO};
+use crate::integrators::sparse::SparseMatrix;
+use crate::integrators::{ConditionNumbers, Dynamics, Integrator, IntegratorError, LinearSystem, SparseMatrices, State, StepStats};
 use crate::kinematics::{
     AnyDrive, AnyMechanism, Branch, ConstantSpeed, CrankState, Drive, DrivenLink, FourBar, FourBarLengths, Ground, LinkState, Mechanism, SpinUp,
 };
@@ -194,6 +195,12 @@ pub struct System {
     pub repivots: usize,
     /// The sparse layout when the implicit integrators are to assemble and factor sparse.
     sparse: Option<SparseLayout>,
+    /// With eliminated constraints on the sparse path: the reduced pattern of the current
+    /// choice of dependent DOFs and the full-size matrices assembled before the reduction.
+    reduced: Option<(ReducedLayout, SparseMatrices, DVector<f64>)>,
+    /// With eliminated constraints on the dense path: \[T], Ṫ, T̈ dense (allocated at the first
+    /// dense evaluation).
+    dense_t: Option<[DMatrix<f64>; 3]>,
     /// For the nonlinear strain effects with eliminated constraints: g and ∂g/∂x over the
     /// full DOFs, and x = T x_r (allocated at the first call).
     internal: Option<(DVector<f64>, DMatrix<f64>, DVector<f64>)>,
@@ -247,33 +254,47 @@ impl System {
             Some(Reduction::new(&constraints, n, &states)?)
         };
         let nr = reduction.as_ref().map_or(n, |r| r.independent.len());
-        let sparse = if reduction.is_none() && n >= SPARSE_MIN_DOFS {
-            Some(model.sparse_layout().map_err(RunError::Model)?)
-        } else {
-            None
-        };
-        Ok(System {
+        let mut sys = System {
             internal: None,
-            sparse,
+            sparse: None,
+            reduced: None,
+            dense_t: None,
             assembled: Assembled::new(n),
-            tmp: DMatrix::zeros(n, nr),
+            tmp: DMatrix::zeros(0, 0),
             model,
             terms,
             drive,
             constraints,
             reduction,
             repivots: 0,
-        })
+        };
+        sys.use_sparse(nr >= SPARSE_MIN_DOFS)?;
+        Ok(sys)
     }
 
     /// Chooses the sparse (`true`) or the dense linear algebra for the implicit integrators,
-    /// whatever the number of unknowns; the sparse one needs a model without eliminated
-    /// constraints (the elimination \[T] is dense).
+    /// whatever the number of unknowns. With eliminated constraints the sparse path reduces
+    /// the sparse M, C, K through the sparse \[T] ([`ReducedLayout`]).
     pub fn use_sparse(&mut self, sparse: bool) -> Result<(), RunError> {
-        self.sparse = match (sparse, &self.reduction) {
-            (false, _) => None,
-            (true, None) => Some(self.model.sparse_layout().map_err(RunError::Model)?),
-            (true, Some(_)) => return Err(RunError::Model("the sparse linear algebra needs a model without eliminated constraints".into())),
+        self.sparse = if sparse { Some(self.model.sparse_layout().map_err(RunError::Model)?) } else { None };
+        self.reduce_layout()
+    }
+
+    /// The reduced pattern of the current choice of dependent DOFs, on the sparse path.
+    fn reduce_layout(&mut self) -> Result<(), RunError> {
+        self.reduced = match (&self.sparse, &self.reduction) {
+            (Some(layout), Some(red)) => {
+                let reduced = ReducedLayout::new(&layout.pattern, &red.t).map_err(RunError::Model)?;
+                let n = self.model.dofs;
+                let zeros = || SparseMatrix::zeros(&layout.pattern);
+                let full = SparseMatrices {
+                    mass: zeros(),
+                    damping: zeros(),
+                    stiffness: zeros(),
+                };
+                Some((reduced, full, DVector::zeros(n)))
+            }
+            _ => None,
         };
         Ok(())
     }
@@ -292,7 +313,7 @@ impl System {
     /// Full DOF vector from reduced coordinates.
     pub fn expand(&self, xr: &DVector<f64>) -> DVector<f64> {
         match &self.reduction {
-            Some(r) => &r.t * xr,
+            Some(r) => r.expand(xr),
             None => xr.clone(),
         }
     }
@@ -324,12 +345,11 @@ impl System {
         let new = Reduction::new(&self.constraints, self.model.dofs, &states)?;
         let change = CoordinateChange {
             t: red.t.clone(),
-            t_dot: red.t_dot.clone(),
-            t_ddot: red.t_ddot.clone(),
             independent: new.independent.clone(),
         };
         *red = new;
         self.repivots += 1;
+        self.reduce_layout()?;
         Ok(Some(change))
     }
 }
@@ -337,9 +357,7 @@ impl System {
 /// A new choice of independent coordinates at one instant: the old elimination \[T], Ṫ, T̈
 /// and the new independent DOFs (a subset of the physical DOFs).
 pub struct CoordinateChange {
-    t: DMatrix<f64>,
-    t_dot: DMatrix<f64>,
-    t_ddot: DMatrix<f64>,
+    t: Elimination,
     independent: Vec<usize>,
 }
 
@@ -348,9 +366,10 @@ impl CoordinateChange {
     /// S̈ = T S̈_r + 2Ṫ Ṡ_r + T̈ S_r, then the new coordinates are read off S. A linear map, so
     /// the monodromy matrix goes through it too.
     pub fn carry(&self, x: &mut DMatrix<f64>, v: &mut DMatrix<f64>, a: &mut DMatrix<f64>) {
-        let xf = &self.t * &*x;
-        let vf = &self.t * &*v + &self.t_dot * &*x;
-        let af = &self.t * &*a + &self.t_dot * &*v * 2.0 + &self.t_ddot * &*x;
+        let t = &self.t;
+        let xf = t.mul_columns(Rate::T, x);
+        let vf = t.mul_columns(Rate::T, v) + t.mul_columns(Rate::TDot, x);
+        let af = t.mul_columns(Rate::T, a) + t.mul_columns(Rate::TDot, v) * 2.0 + t.mul_columns(Rate::TDdot, x);
         *x = xf.select_rows(self.independent.iter());
         *v = vf.select_rows(self.independent.iter());
         *a = af.select_rows(self.independent.iter());
@@ -363,7 +382,10 @@ impl Dynamics for System {
     }
 
     fn sparsity(&self) -> Option<std::sync::Arc<crate::integrators::sparse::Pattern>> {
-        self.sparse.as_ref().map(|l| l.pattern.clone())
+        match (&self.reduced, &self.sparse) {
+            (Some((reduced, ..)), _) => Some(reduced.pattern.clone()),
+            (None, layout) => layout.as_ref().map(|l| l.pattern.clone()),
+        }
     }
 
     fn is_nonlinear(&self) -> bool {
@@ -387,23 +409,40 @@ impl Dynamics for System {
             (None, Some(ls)) => self
                 .model
                 .internal_force(&states, &self.terms, x.as_slice(), force, Tangent::Dense(&mut ls.stiffness)),
+            (Some(red), Some(LinearSystem { sparse: Some(sp), .. })) => {
+                let (Some(layout), Some((reduced, full, g))) = (&self.sparse, &mut self.reduced) else {
+                    return Err(model_err("a sparse system given to a dense model".into()));
+                };
+                if !std::sync::Arc::ptr_eq(&sp.stiffness.pattern, &reduced.pattern) {
+                    return Err(model_err("a sparse system on another pattern than the elimination's".into()));
+                }
+                let n = self.model.dofs;
+                let xf = &mut self.internal.get_or_insert_with(|| (DVector::zeros(n), DMatrix::zeros(0, 0), DVector::zeros(n))).2;
+                red.t.mul(Rate::T, x.as_slice(), xf.as_mut_slice(), 0.0);
+                let values = &mut full.stiffness.values;
+                values.fill(0.0);
+                self.model
+                    .internal_force(&states, &self.terms, xf.as_slice(), g, Tangent::Sparse { layout, values });
+                red.t.tr_mul(Rate::T, g.as_slice(), force.as_mut_slice());
+                reduced.add_congruence(&red.t, &full.stiffness.values, &mut sp.stiffness.values);
+            }
             (Some(red), tangent) => {
                 let n = self.model.dofs;
-                let (g, k, xf) = self
-                    .internal
-                    .get_or_insert_with(|| (DVector::zeros(n), DMatrix::zeros(n, n), DVector::zeros(n)));
-                xf.gemv(1.0, &red.t, x, 0.0);
+                let (g, k, xf) = self.internal.get_or_insert_with(|| (DVector::zeros(n), DMatrix::zeros(0, 0), DVector::zeros(n)));
+                red.t.mul(Rate::T, x.as_slice(), xf.as_mut_slice(), 0.0);
                 let with_tangent = tangent.is_some();
+                if with_tangent && k.nrows() != n {
+                    *k = DMatrix::zeros(n, n);
+                }
                 k.fill(0.0);
                 let target = if with_tangent { Tangent::Dense(k) } else { Tangent::None };
                 self.model.internal_force(&states, &self.terms, xf.as_slice(), g, target);
-                force.gemv_tr(1.0, &red.t, g, 0.0);
+                red.t.tr_mul(Rate::T, g.as_slice(), force.as_mut_slice());
                 if let Some(ls) = tangent {
-                    if ls.sparse.is_some() {
-                        return Err(model_err("a sparse system given to a model with eliminated constraints".into()));
-                    }
-                    self.tmp.gemm(1.0, k, &red.t, 0.0);
-                    ls.stiffness.gemm_tr(1.0, &red.t, &self.tmp, 1.0);
+                    let t = dense_t(&mut self.dense_t, &red.t);
+                    let tmp = dense_tmp(&mut self.tmp, n, red.t.ncols());
+                    tmp.gemm(1.0, k, &t[0], 0.0);
+                    ls.stiffness.gemm_tr(1.0, &t[0], tmp, 1.0);
                 }
             }
         }
@@ -418,7 +457,20 @@ impl Dynamics for System {
         } = sys
         {
             let layout = self.sparse.as_ref().ok_or_else(|| model_err("a sparse system given to a dense model".into()))?;
-            self.model.assemble(&states, &self.terms, &mut SparseAssembled { layout, matrices, force });
+            match (&mut self.reduction, &mut self.reduced) {
+                (None, _) => self.model.assemble(&states, &self.terms, &mut SparseAssembled { layout, matrices, force }),
+                (Some(red), Some((reduced, full, f))) => {
+                    if !std::sync::Arc::ptr_eq(&matrices.mass.pattern, &reduced.pattern) {
+                        return Err(model_err("a sparse system on another pattern than the elimination's".into()));
+                    }
+                    self.model.assemble(&states, &self.terms, &mut SparseAssembled { layout, matrices: full, force: f });
+                    red.update_checked(&self.constraints, &states, REPIVOT_RATIO)
+                        .map_err(|e| model_err(format!("constraint elimination: {e}")))?;
+                    reduced.reduce(&red.t, full, self.terms.frame_rate_terms, matrices);
+                    red.t.tr_mul(Rate::T, f.as_slice(), force.as_mut_slice());
+                }
+                (Some(_), None) => return Err(model_err("a sparse system given to a model reduced densely".into())),
+            }
             return Ok(());
         }
         self.model.assemble(&states, &self.terms, &mut self.assembled);
@@ -435,25 +487,47 @@ impl Dynamics for System {
                     .map_err(|e| model_err(format!("constraint elimination: {e}")))?;
                 // S = T S_r with T moving: Ṡ = T Ṡ_r + Ṫ S_r, S̈ = T S̈_r + 2Ṫ Ṡ_r + T̈ S_r, so
                 // M_r = TᵀMT, C_r = Tᵀ(CT + 2MṪ), K_r = Tᵀ(KT + CṪ + MT̈), f_r = Tᵀf.
-                let t_mat = &red.t;
-                self.tmp.gemm(1.0, &a.mass, t_mat, 0.0);
-                sys.mass.gemm_tr(1.0, t_mat, &self.tmp, 0.0);
-                self.tmp.gemm(1.0, &a.damping, t_mat, 0.0);
+                let [t_mat, t_dot, t_ddot] = dense_t(&mut self.dense_t, &red.t);
+                let tmp = dense_tmp(&mut self.tmp, a.mass.nrows(), red.t.ncols());
+                tmp.gemm(1.0, &a.mass, t_mat, 0.0);
+                sys.mass.gemm_tr(1.0, t_mat, tmp, 0.0);
+                tmp.gemm(1.0, &a.damping, t_mat, 0.0);
                 if self.terms.frame_rate_terms {
-                    self.tmp.gemm(2.0, &a.mass, &red.t_dot, 1.0);
+                    tmp.gemm(2.0, &a.mass, t_dot, 1.0);
                 }
-                sys.damping.gemm_tr(1.0, t_mat, &self.tmp, 0.0);
-                self.tmp.gemm(1.0, &a.stiffness, t_mat, 0.0);
+                sys.damping.gemm_tr(1.0, t_mat, tmp, 0.0);
+                tmp.gemm(1.0, &a.stiffness, t_mat, 0.0);
                 if self.terms.frame_rate_terms {
-                    self.tmp.gemm(1.0, &a.damping, &red.t_dot, 1.0);
-                    self.tmp.gemm(1.0, &a.mass, &red.t_ddot, 1.0);
+                    tmp.gemm(1.0, &a.damping, t_dot, 1.0);
+                    tmp.gemm(1.0, &a.mass, t_ddot, 1.0);
                 }
-                sys.stiffness.gemm_tr(1.0, t_mat, &self.tmp, 0.0);
-                sys.force.gemv_tr(1.0, t_mat, &a.force, 0.0);
+                sys.stiffness.gemm_tr(1.0, t_mat, tmp, 0.0);
+                red.t.tr_mul(Rate::T, a.force.as_slice(), sys.force.as_mut_slice());
             }
         }
         Ok(())
     }
+}
+
+/// \[T], Ṫ, T̈ dense, in storage kept between calls.
+fn dense_t<'a>(store: &'a mut Option<[DMatrix<f64>; 3]>, t: &Elimination) -> &'a [DMatrix<f64>; 3] {
+    let (n, nr) = (t.nrows(), t.ncols());
+    if store.as_ref().is_none_or(|s| s[0].shape() != (n, nr)) {
+        *store = Some([DMatrix::zeros(n, nr), DMatrix::zeros(n, nr), DMatrix::zeros(n, nr)]);
+    }
+    let s = store.as_mut().expect("allocated above");
+    for (rate, m) in [Rate::T, Rate::TDot, Rate::TDdot].into_iter().zip(s.iter_mut()) {
+        t.fill_dense(rate, m);
+    }
+    s
+}
+
+/// An n × n_r scratch matrix, kept between calls.
+fn dense_tmp(store: &mut DMatrix<f64>, n: usize, nr: usize) -> &mut DMatrix<f64> {
+    if store.shape() != (n, nr) {
+        *store = DMatrix::zeros(n, nr);
+    }
+    store
 }
 
 /// One sample of the response.

@@ -47,50 +47,68 @@ impl Pattern {
     /// indices `blocks[k]`, plus the diagonal; and for each block, the value position of its
     /// entry (i, j) at `j * len + i` (column-major, `len` its number of indices).
     pub fn from_blocks(n: usize, blocks: &[Vec<usize>]) -> Result<(Arc<Pattern>, Vec<Vec<usize>>), String> {
-        let mut cols: Vec<Vec<usize>> = (0..n).map(|i| vec![i]).collect();
+        let mut cols: Vec<Vec<usize>> = (0..n).map(|_| Vec::new()).collect();
         for b in blocks {
             for &j in b {
                 assert!(j < n, "block index {j} out of range {n}");
                 cols[j].extend_from_slice(b);
             }
         }
-        let mut col_ptr = Vec::with_capacity(n + 1);
-        let mut row_idx = Vec::new();
-        col_ptr.push(0);
-        for c in &mut cols {
-            c.sort_unstable();
-            c.dedup();
-            row_idx.extend_from_slice(c);
-            col_ptr.push(row_idx.len());
-        }
-        let position = |col_ptr: &[usize], row_idx: &[usize], i: usize, j: usize| -> usize {
-            let col = &row_idx[col_ptr[j]..col_ptr[j + 1]];
-            col_ptr[j] + col.binary_search(&i).expect("entry in the pattern")
-        };
-        let diagonal = (0..n).map(|i| position(&col_ptr, &row_idx, i, i)).collect();
+        let pattern = Pattern::from_columns(n, cols)?;
         let positions = blocks
             .iter()
             .map(|b| {
                 b.iter()
                     .flat_map(|&j| b.iter().map(move |&i| (i, j)))
-                    .map(|(i, j)| position(&col_ptr, &row_idx, i, j))
+                    .map(|(i, j)| pattern.position(i, j).expect("entry in the pattern"))
                     .collect()
             })
             .collect();
+        Ok((pattern, positions))
+    }
+
+    /// The pattern with the row indices `cols[j]` in column j (any order, repeats allowed),
+    /// plus the diagonal.
+    pub fn from_columns(n: usize, mut cols: Vec<Vec<usize>>) -> Result<Arc<Pattern>, String> {
+        assert_eq!(cols.len(), n, "one list of rows a column");
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for (j, c) in cols.iter_mut().enumerate() {
+            c.push(j);
+            c.sort_unstable();
+            c.dedup();
+            assert!(c.last().is_none_or(|&i| i < n), "row index out of range {n}");
+            row_idx.extend_from_slice(c);
+            col_ptr.push(row_idx.len());
+        }
+        let position = |i: usize, j: usize| -> usize {
+            let col = &row_idx[col_ptr[j]..col_ptr[j + 1]];
+            col_ptr[j] + col.binary_search(&i).expect("the diagonal is in the pattern")
+        };
+        let diagonal = (0..n).map(|i| position(i, i)).collect();
         let symbolic = {
             let s = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
             factorize_symbolic_lu(s, LuSymbolicParams::default()).map_err(|e| format!("sparse LU analysis failed: {e:?}"))?
         };
-        Ok((
-            Arc::new(Pattern {
-                n,
-                col_ptr,
-                row_idx,
-                diagonal,
-                symbolic,
-            }),
-            positions,
-        ))
+        Ok(Arc::new(Pattern {
+            n,
+            col_ptr,
+            row_idx,
+            diagonal,
+            symbolic,
+        }))
+    }
+
+    /// The value position of entry (i, j), if it is in the pattern.
+    pub fn position(&self, i: usize, j: usize) -> Option<usize> {
+        let col = &self.row_idx[self.col_ptr[j]..self.col_ptr[j + 1]];
+        col.binary_search(&i).ok().map(|k| self.col_ptr[j] + k)
+    }
+
+    /// Column j: the value position of its first entry and its row indices, ascending.
+    pub fn column(&self, j: usize) -> (usize, &[usize]) {
+        (self.col_ptr[j], &self.row_idx[self.col_ptr[j]..self.col_ptr[j + 1]])
     }
 
     pub fn dim(&self) -> usize {
