@@ -7,8 +7,12 @@
 //! drops the blocks), the rest being the factorisation and solve of the step.
 //!
 //! ```text
-//! cargo bench -p ked-runtime --bench sparse_scaling -- [--elements 1,2,4,8,16,32,64] [--repeats 3] [--json]
+//! cargo bench -p ked-runtime --bench sparse_scaling -- [--elements 1,2,4,8,16,32,64] [--repeats 3] [--json] [--axial-rigid]
 //! ```
+//!
+//! `--axial-rigid` times the same four-bar with `axial = "rigid"`: every element's axial
+//! condition eliminated (`constraints::Reduction`), dense \[T] products and LU against the
+//! sparse \[T], TᵀAT on its reduced pattern and the sparse LU.
 //!
 //! Each time is the median of `repeats` interleaved runs (dense, sparse, dense, sparse, …).
 //! The dense path at 32 and 64 elements per link is timed over the first 450 and 150 steps
@@ -29,8 +33,11 @@ use nalgebra::DVector;
 const BUNDLED: &str = include_str!("../scenes/hossne-fourbar.toml");
 const STEPS: usize = 2250;
 
-fn scene(elements: usize) -> Scene {
-    let text = BUNDLED.replace("elements_per_link = 1", &format!("elements_per_link = {elements}"));
+fn scene(elements: usize, axial_rigid: bool) -> Scene {
+    let mut text = BUNDLED.replace("elements_per_link = 1", &format!("elements_per_link = {elements}"));
+    if axial_rigid {
+        text = text.replace("axial = \"flexible\"", "axial = \"rigid\"");
+    }
     Scene::parse(&text, "hossne-fourbar.toml").expect("bench scene")
 }
 
@@ -46,6 +53,9 @@ fn revolution(scene: &Scene, sparse: bool, steps: usize) -> (f64, usize) {
     integ.start(&mut sys, &mut state).unwrap();
     let t0 = Instant::now();
     for step in 0..steps {
+        if sys.prepare_step(state.t, &mut state).unwrap() {
+            integ.start(&mut sys, &mut state).unwrap();
+        }
         integ.advance(&mut sys, &mut state, dt).unwrap();
         state.t = (step + 1) as f64 * dt;
     }
@@ -61,7 +71,12 @@ fn evaluations(scene: &Scene) -> f64 {
     let mut ls = LinearSystem::for_dynamics(&sys);
     let dt = TAU / sys.drive.speed().abs() / STEPS as f64;
     let t0 = Instant::now();
+    let mut state = State::new(0.0, DVector::zeros(sys.dofs()), DVector::zeros(sys.dofs()));
     for step in 0..STEPS {
+        state.t = step as f64 * dt;
+        if sys.prepare_step(state.t, &mut state).unwrap() {
+            ls = LinearSystem::for_dynamics(&sys);
+        }
         sys.evaluate((step + 1) as f64 * dt, &mut ls).unwrap();
     }
     t0.elapsed().as_secs_f64()
@@ -131,19 +146,21 @@ fn main() {
     let mut elements = vec![1, 2, 4, 8, 16, 32, 64];
     let mut repeats = 3;
     let mut json = false;
+    let mut axial_rigid = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--elements" => elements = args.next().expect("--elements LIST").split(',').map(|s| s.parse().expect("a number")).collect(),
             "--repeats" => repeats = args.next().expect("--repeats N").parse().expect("a number"),
             "--json" => json = true,
+            "--axial-rigid" => axial_rigid = true,
             // cargo bench passes --bench.
             _ => {}
         }
     }
     let mut rows: Vec<Row> = Vec::new();
     for &e in &elements {
-        let scene = scene(e);
+        let scene = scene(e, axial_rigid);
         let dense_steps = match e {
             0..=16 => STEPS,
             17..=32 => 450,

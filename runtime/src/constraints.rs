@@ -887,4 +887,56 @@ mod tests {
         }
         assert!(sys.repivots >= 2, "{} new choices in a revolution", sys.repivots);
     }
+
+    /// The sparse \[T] is the dense elimination [I; −G_D⁻¹ G_I] of the same dependent DOFs
+    /// (nalgebra's dense LU of G_D) to round-off, over a turn, on the scenes with eliminated
+    /// constraints: the thesis scene (one element a link, free crank slope), the flexible-crank
+    /// four-bar with rigid axial links at 8 elements a link, the Watt II with rigid axial links
+    /// (bracket rows too) and the Whitworth (moving-guide row). Tolerance 1e-12 of the largest
+    /// entry: G_D's condition is bounded by the re-choice (within 10× of the best choice).
+    #[test]
+    fn the_sparse_elimination_is_the_dense_one() {
+        let fourbar = include_str!("../scenes/hossne-fourbar-flexible-crank.toml")
+            .replace("axial = \"flexible\"", "axial = \"rigid\"")
+            .replace("elements_per_link = 1", "elements_per_link = 8");
+        let watt = include_str!("../scenes/linkages/watt-ii-six-bar.toml").replace("axial = \"flexible\"", "axial = \"rigid\"");
+        let scenes = [
+            include_str!("../scenes/hossne-fourbar-thesis.toml").to_string(),
+            fourbar,
+            watt,
+            include_str!("../scenes/linkages/whitworth-quick-return.toml").to_string(),
+        ];
+        for text in scenes {
+            let mut sys = System::new(&Scene::parse(&text, "test").unwrap()).unwrap();
+            let n = sys.model.dofs;
+            let c = Constraints::new(&sys.model, text.contains("axial = \"rigid\""));
+            let period = std::f64::consts::TAU / sys.drive.speed().abs();
+            let mut nnz = 0;
+            for i in 0..36 {
+                let t = period * i as f64 / 36.0;
+                sys.rechoose(t, false).unwrap();
+                let states = sys.model.mechanism.solve(sys.drive.crank(t)).unwrap();
+                let mut red = sys.reduction.clone().unwrap();
+                red.update_checked(&c, &states, 0.0).unwrap();
+                let mut g = DMatrix::zeros(c.len(), n);
+                let (mut g1, mut g2) = (g.clone(), g.clone());
+                c.rates(&states, &mut g, &mut g1, &mut g2);
+                let gd = g.select_columns(red.dependent.iter());
+                let gi = g.select_columns(red.independent.iter());
+                let x = gd.lu().solve(&gi).unwrap();
+                let mut dense = DMatrix::zeros(n, red.independent.len());
+                for (k, &i) in red.independent.iter().enumerate() {
+                    dense[(i, k)] = 1.0;
+                    for (d, &dep) in red.dependent.iter().enumerate() {
+                        dense[(dep, k)] = -x[(d, k)];
+                    }
+                }
+                let sparse = red.t.to_dense(Rate::T);
+                let err = (&sparse - &dense).amax();
+                assert!(err <= 1e-12 * dense.amax(), "t = {t}: sparse against dense [T] {err:e} of {:e}", dense.amax());
+                nnz = nnz.max(red.t.nnz());
+            }
+            eprintln!("{n} DOFs, {} rows: [T] holds at most {nnz} entries", c.len());
+        }
+    }
 }

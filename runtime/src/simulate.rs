@@ -1137,4 +1137,54 @@ mod tests {
         // Both estimate the same matrix's condition with the same estimator.
         assert!((cs.equilibrated / cd.equilibrated - 1.0).abs() < 1e-3, "{cs:?} against {cd:?}");
     }
+
+    /// With eliminated constraints the sparse path (the sparse \[T] and TᵀAT on its reduced
+    /// pattern, faer's LU) integrates what the dense one (the same \[T], dense products and
+    /// LU) does: over a revolution from rest (360 Newmark steps) the full DOFs agree to 1e-9
+    /// of their largest value, as on the unconstrained fine mesh above (the same sums in
+    /// another order, then LUs of another pivot order). Scenes: the flexible-crank four-bar
+    /// with rigid axial links at 16 elements a link (the crank's axial rows change their
+    /// dependent DOF over the turn: re-choices on both paths), the Watt II with rigid axial
+    /// links (bracket rows and axial rows together) and the Whitworth (its moving-guide row).
+    #[test]
+    fn sparse_and_dense_paths_agree_with_eliminated_constraints() {
+        let fourbar = include_str!("../scenes/hossne-fourbar-flexible-crank.toml")
+            .replace("axial = \"flexible\"", "axial = \"rigid\"")
+            .replace("elements_per_link = 1", "elements_per_link = 16");
+        let watt = include_str!("../scenes/linkages/watt-ii-six-bar.toml").replace("axial = \"flexible\"", "axial = \"rigid\"");
+        let whitworth = include_str!("../scenes/linkages/whitworth-quick-return.toml");
+        for (name, text, repivots) in [("four-bar", fourbar, true), ("Watt II", watt, false), ("Whitworth", whitworth.to_string(), false)] {
+            let scene = Scene::parse(&text, name).unwrap();
+            let revolution = |sparse: bool| {
+                let mut sys = System::new(&scene).unwrap();
+                sys.use_sparse(sparse).unwrap();
+                assert!(sys.reduction.is_some(), "{name}: constraints eliminated");
+                assert_eq!(sys.is_sparse(), sparse);
+                let n = sys.dofs();
+                let mut integ = integrator(&scene.integrator, n);
+                let mut state = State::new(0.0, DVector::zeros(n), DVector::zeros(n));
+                integ.start(&mut sys, &mut state).unwrap();
+                let steps = 360;
+                let dt = TAU / sys.drive.speed().abs() / steps as f64;
+                let mut xs = Vec::with_capacity(steps);
+                for step in 0..steps {
+                    if sys.prepare_step(state.t, &mut state).unwrap() {
+                        integ.start(&mut sys, &mut state).unwrap();
+                    }
+                    integ.advance(&mut sys, &mut state, dt).unwrap();
+                    state.t = (step + 1) as f64 * dt;
+                    xs.push(sys.expand(&state.x));
+                }
+                (xs, sys.repivots, sys.model.dofs)
+            };
+            let (dense, rd, n) = revolution(false);
+            let (sparse, rs, _) = revolution(true);
+            assert_eq!(rd, rs, "{name}: the same re-choices");
+            assert!(!repivots || rd >= 2, "{name}: {rd} re-choices");
+            let scale = dense.iter().map(|x| x.amax()).fold(0.0, f64::max);
+            let diff = dense.iter().zip(&sparse).map(|(d, s)| (d - s).amax()).fold(0.0, f64::max);
+            eprintln!("{name}: {n} DOFs, {rd} re-choices, sparse against dense {diff:.2e} of {scale:.2e}");
+            assert!(scale > 0.0 && diff <= 1e-9 * scale, "{name}: sparse against dense: {diff:e} of {scale:e}");
+        }
+    }
 }
