@@ -499,7 +499,17 @@ struct Work {
     dep_entries: Vec<Vec<(usize, usize)>>,
     /// X, Ẋ, Ẍ over the active columns (row d: dependent d).
     x: [DMatrix<f64>; 3],
+    /// Up to [`DENSE_ESTIMATE_ROWS`] rows: a dense LU of G_D for its condition estimate, and
+    /// the constraint row of each G_D row.
+    dense_estimate: Option<(crate::integrators::lu::Lu, DMatrix<f64>, Vec<usize>)>,
 }
+
+/// Up to this many rows the reciprocal condition of G_D is estimated on a dense copy, as the
+/// dense elimination did (the bundled scenes' re-choices happen where they did: the thesis
+/// scene's free-crank mode is an eigenvalue that moves with the basis); from there on the
+/// sparse LU's estimate (the same estimator on G_D with its rows in pivot order), without the
+/// O(m³) dense LU.
+const DENSE_ESTIMATE_ROWS: usize = 32;
 
 impl Work {
     /// G and its rates at `states`, and the LU of G_D; its reciprocal condition.
@@ -510,7 +520,20 @@ impl Work {
             self.gd[q] += self.rows.values[0][p];
         }
         self.lu.factor(&self.gd).map_err(|_| ReductionError::Singular { rcond: 0.0 })?;
-        Ok(self.lu.rcond(true))
+        let Some((lu, gd, rows)) = &mut self.dense_estimate else {
+            return Ok(self.lu.rcond(true));
+        };
+        // G_D dense, rows in constraint order and columns in the order of the dependent DOFs
+        // (as the dense elimination held it): the same estimate of its condition, so the same
+        // instants of re-choice as before.
+        gd.fill(0.0);
+        for (k, entries) in self.dep_entries.iter().enumerate() {
+            for &(row, p) in entries {
+                gd[(rows[row], k)] += self.rows.values[0][p];
+            }
+        }
+        lu.factor(gd).map_err(|_| ReductionError::Singular { rcond: 0.0 })?;
+        Ok(lu.rcond())
     }
 
     /// G_D X = G_I and its time derivatives: Ẋ = G_D⁻¹(Ġ_I − Ġ_D X),
@@ -642,6 +665,7 @@ impl Reduction {
             gd: vec![0.0; gd_pattern.nnz()],
             gd_map,
             x: [DMatrix::zeros(m, na), DMatrix::zeros(m, na), DMatrix::zeros(m, na)],
+            dense_estimate: (m <= DENSE_ESTIMATE_ROWS).then(|| (crate::integrators::lu::Lu::new(m), DMatrix::zeros(m, m), pivot_rows.clone())),
             rows,
             active,
             dep_entries,
