@@ -355,7 +355,11 @@ impl Elimination {
     /// R X for every column of X.
     pub fn mul_columns(&self, rate: Rate, x: &DMatrix<f64>) -> DMatrix<f64> {
         let mut out = DMatrix::zeros(self.n, x.ncols());
-        for (o, c) in out.as_mut_slice().chunks_exact_mut(self.n.max(1)).zip(x.as_slice().chunks_exact(self.ncols().max(1))) {
+        for (o, c) in out
+            .as_mut_slice()
+            .chunks_exact_mut(self.n.max(1))
+            .zip(x.as_slice().chunks_exact(self.ncols().max(1)))
+        {
             self.mul(rate, c, o, 0.0);
         }
         out

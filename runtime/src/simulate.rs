@@ -276,7 +276,11 @@ impl System {
     /// whatever the number of unknowns. With eliminated constraints the sparse path reduces
     /// the sparse M, C, K through the sparse \[T] ([`ReducedLayout`]).
     pub fn use_sparse(&mut self, sparse: bool) -> Result<(), RunError> {
-        self.sparse = if sparse { Some(self.model.sparse_layout().map_err(RunError::Model)?) } else { None };
+        self.sparse = if sparse {
+            Some(self.model.sparse_layout().map_err(RunError::Model)?)
+        } else {
+            None
+        };
         self.reduce_layout()
     }
 
@@ -417,7 +421,10 @@ impl Dynamics for System {
                     return Err(model_err("a sparse system on another pattern than the elimination's".into()));
                 }
                 let n = self.model.dofs;
-                let xf = &mut self.internal.get_or_insert_with(|| (DVector::zeros(n), DMatrix::zeros(0, 0), DVector::zeros(n))).2;
+                let xf = &mut self
+                    .internal
+                    .get_or_insert_with(|| (DVector::zeros(n), DMatrix::zeros(0, 0), DVector::zeros(n)))
+                    .2;
                 red.t.mul(Rate::T, x.as_slice(), xf.as_mut_slice(), 0.0);
                 let values = &mut full.stiffness.values;
                 values.fill(0.0);
@@ -428,7 +435,9 @@ impl Dynamics for System {
             }
             (Some(red), tangent) => {
                 let n = self.model.dofs;
-                let (g, k, xf) = self.internal.get_or_insert_with(|| (DVector::zeros(n), DMatrix::zeros(0, 0), DVector::zeros(n)));
+                let (g, k, xf) = self
+                    .internal
+                    .get_or_insert_with(|| (DVector::zeros(n), DMatrix::zeros(0, 0), DVector::zeros(n)));
                 red.t.mul(Rate::T, x.as_slice(), xf.as_mut_slice(), 0.0);
                 let with_tangent = tangent.is_some();
                 if with_tangent && k.nrows() != n {
@@ -463,7 +472,15 @@ impl Dynamics for System {
                     if !std::sync::Arc::ptr_eq(&matrices.mass.pattern, &reduced.pattern) {
                         return Err(model_err("a sparse system on another pattern than the elimination's".into()));
                     }
-                    self.model.assemble(&states, &self.terms, &mut SparseAssembled { layout, matrices: full, force: f });
+                    self.model.assemble(
+                        &states,
+                        &self.terms,
+                        &mut SparseAssembled {
+                            layout,
+                            matrices: full,
+                            force: f,
+                        },
+                    );
                     red.update_checked(&self.constraints, &states, REPIVOT_RATIO)
                         .map_err(|e| model_err(format!("constraint elimination: {e}")))?;
                     reduced.reduce(&red.t, full, self.terms.frame_rate_terms, matrices);
@@ -1153,7 +1170,11 @@ mod tests {
             .replace("elements_per_link = 1", "elements_per_link = 16");
         let watt = include_str!("../scenes/linkages/watt-ii-six-bar.toml").replace("axial = \"flexible\"", "axial = \"rigid\"");
         let whitworth = include_str!("../scenes/linkages/whitworth-quick-return.toml");
-        for (name, text, repivots) in [("four-bar", fourbar, true), ("Watt II", watt, false), ("Whitworth", whitworth.to_string(), false)] {
+        for (name, text, repivots) in [
+            ("four-bar", fourbar, true),
+            ("Watt II", watt, false),
+            ("Whitworth", whitworth.to_string(), false),
+        ] {
             let scene = Scene::parse(&text, name).unwrap();
             let revolution = |sparse: bool| {
                 let mut sys = System::new(&scene).unwrap();
