@@ -485,6 +485,9 @@ pub struct Reduction {
     /// Whether (dependent d, active column a) is kept, at `d + a · m`.
     kept: Vec<bool>,
     work: Work,
+    /// G, Ġ, G̈ and \[T], Ṫ, T̈ dense, see [`Reduction::dense`].
+    #[allow(clippy::type_complexity)]
+    dense: Option<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, [DMatrix<f64>; 3])>,
 }
 
 /// The storage of one solve of G_D X = G_I and its rates (allocated once per choice).
@@ -733,6 +736,7 @@ impl Reduction {
             gather,
             kept,
             work: w,
+            dense: None,
             independent,
             dependent,
         };
@@ -759,6 +763,9 @@ impl Reduction {
             });
         }
         self.work.solve();
+        if self.work.dense_estimate.is_some() {
+            self.update_dense(c, states);
+        }
         let x = &self.work.x;
         let m = self.dependent.len();
         for &(p, a, d) in &self.gather {
@@ -789,6 +796,62 @@ impl Reduction {
             }
         }
         Ok(())
+    }
+
+    /// \[T], Ṫ, T̈ dense as the dense elimination computed them (column by column through the
+    /// dense LU of G_D, bitwise the same sums), for the dense path of a model of at most
+    /// [`DENSE_ESTIMATE_ROWS`] rows: the bundled scenes' dense results stay bitwise what they
+    /// were, round-off included (the thesis scene's zero mode is round-off).
+    fn update_dense(&mut self, c: &Constraints, states: &[LinkState]) {
+        let (m, n) = (self.dependent.len(), self.t.nrows());
+        let nr = self.independent.len();
+        let Some((lu, _, _)) = &mut self.work.dense_estimate else { return };
+        let (g, g1, g2, out) = self.dense.get_or_insert_with(|| {
+            let z = || DMatrix::zeros(m, n);
+            let zt = || DMatrix::zeros(n, nr);
+            (z(), z(), z(), [zt(), zt(), zt()])
+        });
+        c.rates(states, g, g1, g2);
+        let (dep, ind) = (&self.dependent, &self.independent);
+        let mut col = DVector::zeros(m);
+        let mut x = DMatrix::zeros(m, nr);
+        let mut xd = DMatrix::zeros(m, nr);
+        // Σ_d G[r, dep[d]] · Y[d, k]
+        let dmul = |g: &DMatrix<f64>, y: &DMatrix<f64>, r: usize, k: usize| -> f64 { dep.iter().enumerate().map(|(d, &c)| g[(r, c)] * y[(d, k)]).sum() };
+        for (k, &i) in ind.iter().enumerate() {
+            col.iter_mut().enumerate().for_each(|(r, v)| *v = g[(r, i)]);
+            lu.solve_in_place(&mut col);
+            x.set_column(k, &col);
+        }
+        for (k, &i) in ind.iter().enumerate() {
+            for r in 0..m {
+                col[r] = g1[(r, i)] - dmul(g1, &x, r, k);
+            }
+            lu.solve_in_place(&mut col);
+            xd.set_column(k, &col);
+        }
+        let [t, t_dot, t_ddot] = out;
+        t.fill(0.0);
+        t_dot.fill(0.0);
+        t_ddot.fill(0.0);
+        for (k, &i) in ind.iter().enumerate() {
+            t[(i, k)] = 1.0;
+            for r in 0..m {
+                col[r] = g2[(r, i)] - dmul(g2, &x, r, k) - 2.0 * dmul(g1, &xd, r, k);
+            }
+            lu.solve_in_place(&mut col);
+            for (r, &d) in dep.iter().enumerate() {
+                t[(d, k)] = -x[(r, k)];
+                t_dot[(d, k)] = -xd[(r, k)];
+                t_ddot[(d, k)] = -col[r];
+            }
+        }
+    }
+
+    /// \[T], Ṫ, T̈ dense as the dense elimination computed them, for models of at most
+    /// [`DENSE_ESTIMATE_ROWS`] rows (`None` above).
+    pub fn dense(&self) -> Option<&[DMatrix<f64>; 3]> {
+        self.dense.as_ref().map(|d| &d.3)
     }
 
     /// Reduced coordinates of a full vector (its independent entries).

@@ -448,7 +448,7 @@ impl Dynamics for System {
                 self.model.internal_force(&states, &self.terms, xf.as_slice(), g, target);
                 red.t.tr_mul(Rate::T, g.as_slice(), force.as_mut_slice());
                 if let Some(ls) = tangent {
-                    let t = dense_t(&mut self.dense_t, &red.t);
+                    let t = dense_t(&mut self.dense_t, red);
                     let tmp = dense_tmp(&mut self.tmp, n, red.t.ncols());
                     tmp.gemm(1.0, k, &t[0], 0.0);
                     ls.stiffness.gemm_tr(1.0, &t[0], tmp, 1.0);
@@ -504,7 +504,7 @@ impl Dynamics for System {
                     .map_err(|e| model_err(format!("constraint elimination: {e}")))?;
                 // S = T S_r with T moving: Ṡ = T Ṡ_r + Ṫ S_r, S̈ = T S̈_r + 2Ṫ Ṡ_r + T̈ S_r, so
                 // M_r = TᵀMT, C_r = Tᵀ(CT + 2MṪ), K_r = Tᵀ(KT + CṪ + MT̈), f_r = Tᵀf.
-                let [t_mat, t_dot, t_ddot] = dense_t(&mut self.dense_t, &red.t);
+                let [t_mat, t_dot, t_ddot] = dense_t(&mut self.dense_t, red);
                 let tmp = dense_tmp(&mut self.tmp, a.mass.nrows(), red.t.ncols());
                 tmp.gemm(1.0, &a.mass, t_mat, 0.0);
                 sys.mass.gemm_tr(1.0, t_mat, tmp, 0.0);
@@ -527,7 +527,11 @@ impl Dynamics for System {
 }
 
 /// \[T], Ṫ, T̈ dense, in storage kept between calls.
-fn dense_t<'a>(store: &'a mut Option<[DMatrix<f64>; 3]>, t: &Elimination) -> &'a [DMatrix<f64>; 3] {
+fn dense_t<'a>(store: &'a mut Option<[DMatrix<f64>; 3]>, red: &'a Reduction) -> &'a [DMatrix<f64>; 3] {
+    if let Some(d) = red.dense() {
+        return d;
+    }
+    let t = &red.t;
     let (n, nr) = (t.nrows(), t.ncols());
     if store.as_ref().is_none_or(|s| s[0].shape() != (n, nr)) {
         *store = Some([DMatrix::zeros(n, nr), DMatrix::zeros(n, nr), DMatrix::zeros(n, nr)]);
