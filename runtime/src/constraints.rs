@@ -646,9 +646,9 @@ impl Reduction {
             row_of[r] = k;
         }
         let mut by_dof: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n];
-        for r in 0..m {
+        for (r, &k) in row_of.iter().enumerate() {
             for p in rows.ptr[r]..rows.ptr[r + 1] {
-                by_dof[rows.dofs[p]].push((row_of[r], p));
+                by_dof[rows.dofs[p]].push((k, p));
             }
         }
         let dep_entries: Vec<Vec<(usize, usize)>> = dependent.iter().map(|&d| by_dof[d].clone()).collect();
@@ -785,7 +785,8 @@ impl Reduction {
         for a in 0..x.ncols() {
             for d in 0..m {
                 let v = x[(d, a)].abs();
-                if !self.kept[d + a * m] && !(v <= PATTERN_TOLERANCE * row_max[d].max(col_max[a])) {
+                // A NaN is outside the pattern too.
+                if !self.kept[d + a * m] && (v.is_nan() || v > PATTERN_TOLERANCE * row_max[d].max(col_max[a])) {
                     return Err(ReductionError::Pattern {
                         what: format!(
                             "entry (DOF {}, DOF {}) is {v:.3e}, outside the pattern found when the dependent DOFs were chosen",
