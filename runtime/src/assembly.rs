@@ -512,7 +512,7 @@ pub struct DriveDofs {
     pub hold: DriveHold,
     /// The driven section's and the reference section's slope DOFs.
     pub dofs: [Option<usize>; 2],
-    /// The driven beam (index into [`Model::links`]; `None`: a block), whose angular
+    /// The driven beam (index into [`Layout::links`]; `None`: a block), whose angular
     /// acceleration loads a compliant drive's flywheel.
     pub beam: Option<usize>,
 }

@@ -277,7 +277,7 @@ impl System {
 
     /// Chooses the sparse (`true`) or the dense linear algebra for the implicit integrators,
     /// whatever the number of unknowns. With eliminated constraints the sparse path reduces
-    /// the sparse M, C, K through the sparse \[T] ([`ReducedLayout`]).
+    /// the sparse M, C, K through the sparse \[T] (`ReducedLayout`).
     pub fn use_sparse(&mut self, sparse: bool) -> Result<(), RunError> {
         self.sparse = if sparse {
             Some(self.model.sparse_layout().map_err(RunError::Model)?)
